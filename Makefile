@@ -1,0 +1,31 @@
+# Two jobs a user needs: `make demo` (the main job) and `make test`. Both build .venv first.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+# CPU wheel from local disk here; GPU users: see README "Installing on a GPU machine".
+TORCH_SPEC ?= torch==2.13.0
+# DDS never leaves this host; each job gets its own domain.
+export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
+export ROS_DOMAIN_ID ?= 57
+export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
+
+.PHONY: venv demo test clean
+
+$(BIN)/.installed: setup.py
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install --quiet --upgrade pip
+	@# Install torch alone first so nothing can resolve a different (CUDA) release.
+	$(BIN)/python -c "import torch" 2>/dev/null || $(BIN)/pip install --quiet "$(TORCH_SPEC)"
+	$(BIN)/pip install --quiet -e ".[ros,test]"
+	touch $@
+
+venv: $(BIN)/.installed
+
+demo: venv
+	$(BIN)/ganav model-info --variant ganav-r8 ganav-r16 ganav-r32 ganav-linear segformer-b0 --size 688 550
+
+test: venv
+	$(BIN)/python -m pytest -q
+
+clean:
+	rm -rf $(VENV) build *.egg-info

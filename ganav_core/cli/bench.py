@@ -1,0 +1,22 @@
+"""`ganav bench NAME`: benchmark commands that print figures (speed is never asserted in tests).
+
+Each benchmark is a module `ganav_core.bench.NAME` with `add_arguments(parser)` and `run(args) -> int`.
+"""
+from __future__ import annotations
+
+import importlib
+
+# name -> one-line help; the module ganav_core.bench.<name> implements it.
+BENCHMARKS = {
+}
+
+
+def register(sub) -> None:
+    parser = sub.add_parser("bench", help="benchmarks that print speed figures")
+    bench_sub = parser.add_subparsers(dest="benchmark", metavar="NAME", required=True)
+    for name, help_text in BENCHMARKS.items():
+        module = importlib.import_module(f"ganav_core.bench.{name}")
+        p = bench_sub.add_parser(name, help=help_text)
+        module.add_arguments(p)
+        p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+        p.set_defaults(func=module.run)
