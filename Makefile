@@ -22,7 +22,7 @@ $(BIN)/.installed: setup.py
 venv: $(BIN)/.installed
 
 demo: venv
-	$(BIN)/ganav model-info --variant ganav-r8 ganav-r16 ganav-r32 ganav-linear segformer-b0 --size 688 550
+	$(BIN)/ganav model-info
 
 test: venv
 	$(BIN)/python -m pytest -q

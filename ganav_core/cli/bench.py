@@ -8,6 +8,7 @@ import importlib
 
 # name -> one-line help; the module ganav_core.bench.<name> implements it.
 BENCHMARKS = {
+    "model": "img/s per variant, torch eager vs onnxruntime, interleaved",
 }
 
 

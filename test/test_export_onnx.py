@@ -1,0 +1,39 @@
+"""`ganav export` graphs run in onnxruntime and match torch."""
+import numpy as np
+import pytest
+import torch
+
+from ganav_core.cli import main
+from ganav_core.checkpoint import load_checkpoint, save_checkpoint
+from ganav_core.export import export_onnx, onnx_session, run_onnx
+from ganav_core.model import build_model
+
+
+@pytest.mark.parametrize("variant", ["ganav-r8", "ganav-r16", "ganav-r32"])
+def test_onnx_matches_torch(tmp_path, variant):
+    torch.manual_seed(0)
+    model = build_model(variant=variant).eval()
+    h, w = 240, 320
+    path = export_onnx(model, tmp_path / f"{variant}.onnx", h, w)
+    x = torch.randn(1, 3, h, w)
+    with torch.no_grad():
+        expected = model(x).numpy()
+    got = run_onnx(onnx_session(path, threads=2), x.numpy())
+    assert got.shape == expected.shape == (1, 6, h, w)
+    assert np.abs(got - expected).max() < 1e-3
+    assert (got.argmax(1) == expected.argmax(1)).mean() > 0.999
+
+
+def test_export_cli_from_a_checkpoint(tmp_path, capsys):
+    model = build_model(variant="ganav-r32", aux_heads=False)
+    ck = save_checkpoint(tmp_path / "ck.pt", model, {"input_size": [64, 96]}, half=True)
+    assert load_checkpoint(ck).state_dict["decode_head.classifier.weight"].dtype == torch.float16
+    out = tmp_path / "model.onnx"
+    assert main(["export", "--checkpoint", str(ck), "--onnx", str(out)]) == 0
+    assert "input 1x3x64x96" in capsys.readouterr().out
+    session = onnx_session(out)
+    assert session.get_inputs()[0].shape == [1, 3, 64, 96]
+    x = np.random.default_rng(0).standard_normal((1, 3, 64, 96)).astype(np.float32)
+    with torch.no_grad():
+        expected = load_checkpoint(ck).build()(torch.from_numpy(x)).numpy()
+    assert np.abs(run_onnx(session, x) - expected).max() < 1e-3

@@ -1,0 +1,148 @@
+"""GA head: shapes from REFERENCE.md section 2, relative-position attention against a by-definition
+implementation, any input size, the training-only diagonal branch, and the GA loss."""
+import math
+
+import pytest
+import torch
+
+from ganav_core.errors import GanavError
+from ganav_core.model import ModelConfig, build_model, ga_loss
+from ganav_core.model.ga_head import GAHead, GroupAttention
+
+
+def _convs(module):
+    return [m for m in module.modules() if isinstance(m, torch.nn.Conv2d)]
+
+
+@pytest.mark.parametrize("variant,stage", [("ganav-r8", 1), ("ganav-r16", 2), ("ganav-r32", 3)])
+def test_ga_head_layers_follow_the_reference(variant, stage):
+    head = build_model(variant=variant).decode_head
+    assert isinstance(head, GAHead) and head.bottleneck_stage == stage
+    # 1. one 1x1 conv per stage C_i -> 384 (BN follows, so no bias)
+    assert [(c.in_channels, c.out_channels, c.kernel_size, c.bias is None)
+            for c in (s[0] for s in head.stage_convs)] == [(32, 384, (1, 1), True), (64, 384, (1, 1), True),
+                                                           (160, 384, (1, 1), True), (256, 384, (1, 1), True)]
+    # 2. fusion 1536 -> 384
+    assert (head.fuse[0].in_channels, head.fuse[0].out_channels, head.fuse[0].kernel_size) == (1536, 384, (1, 1))
+    # 3. attention: 6 heads of 64 channels, q/k/v 1x1 convs without bias, scale 64^-0.5
+    att = head.attention
+    assert (att.heads, att.head_dim) == (6, 64) and math.isclose(att.scale, 64 ** -0.5)
+    for conv in (att.q, att.k, att.v):
+        assert (conv.in_channels, conv.out_channels, conv.kernel_size, conv.bias) == (384, 384, (1, 1), None)
+    assert att.rel_h.shape == (2 * att.max_tokens - 1, 64) == att.rel_w.shape
+    assert not any(isinstance(m, torch.nn.Linear) for m in head.modules())  # NCHW convs only
+    # 4. 384 -> 64 then concat (448) -> 3x3 conv -> 384
+    assert (head.attention_proj[0].in_channels, head.attention_proj[0].out_channels) == (384, 64)
+    assert (head.merge[0].in_channels, head.merge[0].out_channels, head.merge[0].kernel_size) == (448, 384, (3, 3))
+    # 5. Dropout2d 0.1 and the 384 -> G classifier
+    assert isinstance(head.dropout, torch.nn.Dropout2d) and head.dropout.p == 0.1
+    assert (head.classifier.in_channels, head.classifier.out_channels) == (384, 6)
+
+
+def test_attention_heads_follow_the_grouping():
+    head = build_model(variant="ganav-r16", num_classes=4).decode_head
+    assert (head.attention.heads, head.attention.head_dim, head.classifier.out_channels) == (4, 96, 4)
+
+
+def _attention_by_definition(att, x):
+    """logits[g, i, j] = q_i . (k_j + R_h[y_j - y_i] + R_w[x_j - x_i]) with q scaled, loop over tokens."""
+    b, c, h, w = x.shape
+    g, d = att.heads, att.head_dim
+    q = att.q(x)[0].view(g, d, h * w) * att.scale
+    k = att.k(x)[0].view(g, d, h * w)
+    v = att.v(x)[0].view(g, d, h * w)
+    centre = att.max_tokens - 1
+    logits = torch.zeros(g, h * w, h * w)
+    for i in range(h * w):
+        yi, xi = divmod(i, w)
+        for j in range(h * w):
+            yj, xj = divmod(j, w)
+            key = k[:, :, j] + att.rel_h[yj - yi + centre] + att.rel_w[xj - xi + centre]
+            logits[:, i, j] = (q[:, :, i] * key).sum(-1)
+    out = torch.einsum("gij,gdj->gdi", logits.softmax(-1), v).reshape(1, c, h, w)
+    return out, torch.diagonal(logits, dim1=1, dim2=2).reshape(1, g, h, w)
+
+
+@pytest.mark.parametrize("grid", [(3, 4), (5, 2)])
+def test_relative_position_attention_matches_its_definition(grid):
+    torch.manual_seed(0)
+    att = GroupAttention(channels=24, heads=3, max_tokens_per_axis=6).eval()
+    x = torch.randn(1, 24, *grid)
+    with torch.no_grad():
+        out, diagonal = att(x, with_diagonal=True)
+        expected_out, expected_diag = _attention_by_definition(att, x)
+    assert torch.allclose(out, expected_out, atol=1e-5)
+    assert torch.allclose(diagonal, expected_diag, atol=1e-5)
+
+
+def test_relative_tables_reject_grids_beyond_the_documented_maximum():
+    att = GroupAttention(channels=12, heads=3, max_tokens_per_axis=4)
+    with pytest.raises(GanavError, match="max_tokens_per_axis=4"):
+        att(torch.randn(1, 12, 5, 3))
+
+
+def test_same_weights_run_at_any_input_size():
+    torch.manual_seed(0)
+    model = build_model(variant="ganav-r8").eval()
+    with torch.no_grad():
+        for h, w in [(300, 375), (480, 640), (550, 688)]:
+            logits = model(torch.randn(1, 3, h, w))
+            assert logits.shape == (1, 6, h, w)
+            assert torch.isfinite(logits).all()
+
+
+def test_training_returns_diagonals_and_inference_skips_them(monkeypatch):
+    model = build_model(variant="ganav-r32")
+    model.train()
+    out = model(torch.randn(2, 3, 64, 96))
+    assert out.logits.shape == (2, 6, 64, 96)
+    assert out.attention_diagonal.shape == (2, 6, 2, 3)  # the 1/32 grid
+    assert [a.shape for a in out.aux_logits] == [(2, 6, 4, 6), (2, 6, 8, 12)]  # 1/16 and 1/8 stages
+    # Inference must not even compute the diagonal.
+    calls = []
+    original = GroupAttention.forward
+
+    def spy(self, x, with_diagonal=False):
+        calls.append(with_diagonal)
+        return original(self, x, with_diagonal)
+
+    monkeypatch.setattr(GroupAttention, "forward", spy)
+    model.eval()
+    with torch.no_grad():
+        assert isinstance(model(torch.randn(1, 3, 64, 96)), torch.Tensor)
+    assert calls == [False]
+
+
+def test_ga_loss_is_binary_ce_with_logit_2s_minus_1_and_skips_ignore():
+    diag = torch.tensor([[[[0.0, 1.0]], [[2.0, -1.0]]]])  # (1, G=2, 1, 2)
+    labels = torch.tensor([[[1, 255]]])
+    # Only pixel 0 counts: group 0 negative with s=0, group 1 positive with s=2.
+    expected = -math.log(1 - torch.sigmoid(torch.tensor(-1.0)).item()) - math.log(torch.sigmoid(torch.tensor(3.0)).item())
+    assert math.isclose(ga_loss(diag, labels).item(), expected, rel_tol=1e-6)
+
+
+def test_ga_loss_moves_the_attention_diagonals_toward_the_group_masks():
+    torch.manual_seed(0)
+    att = GroupAttention(channels=24, heads=3, max_tokens_per_axis=8)
+    features = torch.randn(1, 24, 6, 6)
+    labels = torch.zeros(1, 24, 24, dtype=torch.long)
+    labels[:, :, 8:16] = 1
+    labels[:, :, 16:] = 2
+    labels[:, :2, :] = 255
+    opt = torch.optim.Adam(att.parameters(), lr=1e-2)
+    losses = []
+    for _ in range(50):
+        _, diagonal = att(features, with_diagonal=True)
+        loss = ga_loss(diagonal, labels)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    assert losses[-1] <= 0.5 * losses[0]
+
+
+def test_head_channels_must_split_across_the_groups():
+    from ganav_core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="not divisible by 5 attention heads"):
+        ModelConfig(variant="ganav-r8", num_classes=5)
