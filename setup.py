@@ -19,8 +19,10 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
-        (f"share/{PACKAGE}/params", glob("params/*.yaml")),
-    ],
+    ]
+    # params/ and its sub-folders (groups, robots, train, ...), the same files the nodes and the CLI read.
+    + [(f"share/{PACKAGE}/{folder}", glob(f"{folder}/*.yaml"))
+       for folder in ["params"] + sorted(f.rstrip("/") for f in glob("params/*/"))],
     python_requires=">=3.10",
     # torch: a range that 2.13.0 satisfies; CUDA users install their build first (README).
     install_requires=[
@@ -44,6 +46,8 @@ setup(
             "pytest>=7",
             "transformers>=4.40",
             "torchmetrics>=1.0",
+            "pillow>=9",
+            "safetensors>=0.4",
         ],
     },
     entry_points={

@@ -141,8 +141,18 @@ def test_ga_loss_moves_the_attention_diagonals_toward_the_group_masks():
     assert losses[-1] <= 0.5 * losses[0]
 
 
-def test_head_channels_must_split_across_the_groups():
+def test_a_five_group_grouping_uses_five_heads_of_76_channels():
+    model = build_model(variant="ganav-r16", num_classes=5)
+    att = model.decode_head.attention
+    assert (att.heads, att.head_dim, att.inner_channels, att.q.out_channels) == (5, 76, 380, 380)
+    assert model.decode_head.attention_proj[0].in_channels == 380
+    model.train()
+    out = model(torch.randn(1, 3, 64, 64))
+    assert out.logits.shape == (1, 5, 64, 64) and out.attention_diagonal.shape == (1, 5, 4, 4)
+
+
+def test_more_heads_than_channels_is_rejected():
     from ganav_core.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="not divisible by 5 attention heads"):
-        ModelConfig(variant="ganav-r8", num_classes=5)
+    with pytest.raises(ConfigError, match="cannot hold 12 attention heads"):
+        ModelConfig(variant="ganav-r8", num_classes=12, head_channels=8)

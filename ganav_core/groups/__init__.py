@@ -14,3 +14,14 @@ from .tables import (  # noqa: F401
     DatasetClass,
     TerrainGroup,
 )
+from .grouping import (  # noqa: F401,E402
+    DATASET_CLASSES,
+    RUGD_VOID_ID,
+    STANDARD_PALETTE,
+    Grouping,
+    build_grouping,
+    colorize,
+    grouping_names,
+    load_grouping,
+    overlay,
+)

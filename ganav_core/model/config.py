@@ -45,11 +45,9 @@ class ModelConfig:
         if self.variant not in VARIANT_HEADS:
             raise ConfigError(f"model.variant: {self.variant!r} is unknown; use one of {', '.join(VARIANTS)}")
         heads = self.attention_heads or self.num_classes
-        if VARIANT_HEADS[self.variant][0] == "ga" and self.head_channels % heads:
-            raise ConfigError(
-                f"model.head_channels: {self.head_channels} is not divisible by {heads} attention heads "
-                "(one per group); choose head_channels as a multiple of the head count"
-            )
+        if VARIANT_HEADS[self.variant][0] == "ga" and heads > self.head_channels:
+            raise ConfigError(f"model.head_channels: {self.head_channels} channels cannot hold {heads} attention "
+                              "heads (one per group)")
 
     @property
     def head_kind(self) -> str:

@@ -23,21 +23,23 @@ class GroupAttention(nn.Module):
     """Multi-head self-attention, one head per group, with relative position logits per axis.
 
     logits[g, (y,x), (y',x')] = q.k + q.R_h[y'-y] + q.R_w[x'-x], q already scaled by head_dim^-0.5.
-    `forward(x, with_diagonal)` returns the attention output (B, C, H, W) and, when asked, the
+    `forward(x, with_diagonal)` returns the attention output (B, G x head_dim, H, W) and, when asked, the
     per-head diagonal of the pre-softmax logits (B, G, H, W) that the GA loss supervises.
     """
 
     def __init__(self, channels: int, heads: int, max_tokens_per_axis: int) -> None:
         super().__init__()
-        if channels % heads:
-            raise GanavError(f"model: attention channels {channels} are not divisible by {heads} heads (groups)")
+        if heads > channels:
+            raise GanavError(f"model: {heads} attention heads (groups) need at least as many channels, got {channels}")
         self.heads = heads
         self.head_dim = channels // heads
+        # With G not dividing the channels (a 5-group grouping: 384 = 5 x 76 + 4) the heads use G x 76.
+        self.inner_channels = heads * self.head_dim
         self.scale = self.head_dim ** -0.5
         self.max_tokens = max_tokens_per_axis
-        self.q = nn.Conv2d(channels, channels, 1, bias=False)
-        self.k = nn.Conv2d(channels, channels, 1, bias=False)
-        self.v = nn.Conv2d(channels, channels, 1, bias=False)
+        self.q = nn.Conv2d(channels, self.inner_channels, 1, bias=False)
+        self.k = nn.Conv2d(channels, self.inner_channels, 1, bias=False)
+        self.v = nn.Conv2d(channels, self.inner_channels, 1, bias=False)
         # One table per axis, offsets -(M-1)..(M-1), shared by the heads.
         self.rel_h = nn.Parameter(torch.randn(2 * max_tokens_per_axis - 1, self.head_dim) * self.scale)
         self.rel_w = nn.Parameter(torch.randn(2 * max_tokens_per_axis - 1, self.head_dim) * self.scale)
@@ -57,8 +59,8 @@ class GroupAttention(nn.Module):
         return e_h, e_w
 
     def forward(self, x: torch.Tensor, with_diagonal: bool = False) -> tuple[torch.Tensor, torch.Tensor | None]:
-        b, c, h, w = x.shape
-        g, d, n = self.heads, self.head_dim, h * w
+        b, _, h, w = x.shape
+        g, d, n, c = self.heads, self.head_dim, h * w, self.inner_channels
         q = (self.q(x) * self.scale).view(b, g, d, h, w)
         k = self.k(x).view(b, g, d, n)
         v = self.v(x).view(b, g, d, n)
@@ -93,7 +95,7 @@ class GAHead(nn.Module):
         self.stage_convs = nn.ModuleList(ConvBNReLU(c, channels, 1) for c in in_channels)
         self.fuse = ConvBNReLU(channels * len(in_channels), channels, 1)
         self.attention = GroupAttention(channels, attention_heads or num_classes, max_tokens_per_axis)
-        self.attention_proj = ConvBNReLU(channels, attention_out, 1)
+        self.attention_proj = ConvBNReLU(self.attention.inner_channels, attention_out, 1)
         self.merge = ConvBNReLU(channels + attention_out, channels, 3)
         self.dropout = nn.Dropout2d(dropout)
         self.classifier = nn.Conv2d(channels, num_classes, 1)
