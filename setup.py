@@ -35,6 +35,7 @@ setup(
         "onnxscript>=0.2",
         "onnxruntime>=1.18",
         "tqdm>=4.60",
+        "matplotlib>=3.6",
     ],
     extras_require={
         "ros": [

@@ -24,10 +24,13 @@ class SeededSampler(Sampler):
         self.size, self.shuffle, self.seed = size, shuffle, seed
         self.rank, self.world_size = rank, world_size
         self.epoch = 0
+        self.skip = 0
         self._explicit_epoch = False
 
-    def set_epoch(self, epoch: int) -> None:
+    def set_epoch(self, epoch: int, skip: int = 0) -> None:
+        """Replay epoch `epoch`, starting `skip` samples in (a resumed run continues mid-epoch)."""
         self.epoch = epoch
+        self.skip = skip
         self._explicit_epoch = True
 
     def __len__(self) -> int:
@@ -43,11 +46,12 @@ class SeededSampler(Sampler):
         return [(int(i), int(seeds[i])) for i in mine]
 
     def __iter__(self) -> Iterator[tuple[int, int]]:
-        epoch = self.epoch
+        epoch, skip = self.epoch, self.skip
         if not self._explicit_epoch:
             self.epoch += 1
         self._explicit_epoch = False
-        return iter(self.keys(epoch))
+        self.skip = 0
+        return iter(self.keys(epoch)[skip:])
 
 
 def seed_worker(worker_id: int) -> None:
