@@ -36,6 +36,8 @@ setup(
         "onnxruntime>=1.18",
         "tqdm>=4.60",
         "matplotlib>=3.6",
+        "scipy>=1.10",
+        "rosbags>=0.10",
     ],
     extras_require={
         "ros": [
@@ -49,11 +51,15 @@ setup(
             "torchmetrics>=1.0",
             "pillow>=9",
             "safetensors>=0.4",
+            "mcap>=1.1",
+            "mcap-ros2-support>=0.5",
         ],
     },
     entry_points={
         "console_scripts": [
             "ganav = ganav_core.cli:main",
+            "ganav-ros = ganav_ros.cli:main",
+            "segmentation_node = ganav_ros.segmentation_node:main",
         ],
     },
     zip_safe=False,

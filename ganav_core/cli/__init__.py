@@ -12,7 +12,7 @@ import sys
 from ..errors import GanavError
 
 # Subcommand modules, in the order `ganav --help` lists them.
-COMMAND_MODULES = ["model_info", "train", "eval", "predict", "export", "bench"]
+COMMAND_MODULES = ["model_info", "train", "eval", "predict", "export", "sim", "bag", "bench"]
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -91,4 +91,7 @@ def make_loader(
         generator=generator,
         persistent_workers=workers > 0,
         pin_memory=pin_memory,
+        # Workers start from a clean server process: a plain fork can deadlock when the parent's
+        # OpenCV or compression thread pools were busy at fork time.
+        multiprocessing_context="forkserver" if workers > 0 else None,
     )

@@ -17,6 +17,7 @@ class DataConfig:
     root: str = ""  # a local path; relative paths are taken from the current directory
     train_split: str = "train"
     val_split: str | None = "val"  # None: no validation
+    val_root: str | None = None  # validation from another folder (default: root)
     grouping: str | None = None  # None: the dataset's default (rugd_6, rellis_6); folder: its own
     transform: TransformConfig = TransformConfig()
     workers: int = field(default=2, metadata={"min": 0, "max": 64})

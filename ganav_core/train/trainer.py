@@ -117,7 +117,7 @@ def _train(cfg: TrainConfig, resume: bool, ddp: _Distributed, device: torch.devi
     grouping = train_set.grouping
     val_set = None
     if cfg.data.val_split and ddp.main:
-        val_set = open_dataset(cfg.data.dataset, cfg.data.root, cfg.data.val_split, grouping_arg)
+        val_set = open_dataset(cfg.data.dataset, cfg.data.val_root or cfg.data.root, cfg.data.val_split, grouping_arg)
     model_cfg = replace(cfg.model, num_classes=grouping.num_groups)
     model = build_model(model_cfg)
     if cfg.encoder_weights:

@@ -1,0 +1,298 @@
+"""Pinhole camera: intrinsics, its pose on the robot, and a vectorised renderer (RGB + exact classes).
+
+Pixel (u, v) has its centre at integer coordinates (OpenCV convention); the principal point is
+the image centre, cx = (W - 1) / 2, cy = (H - 1) / 2; fx = fy = (W / 2) / tan(hfov / 2). A world
+point projects with K and the world -> camera_optical transform to the pixel whose centre ray
+the renderer traced, so projection and rendering agree exactly. No distortion.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..groups import IGNORE_INDEX, RUGD_CLASS_ID
+from ..robots import CameraMount, CameraSpec
+from .appearance import DETAIL_AMPLITUDE, DETAIL_TEXELS_PER_M, OBSTACLE_ALBEDO, cloud_tile, detail_tile
+from .obstacle_pass import BLOCK, ObstaclePass
+from .raycast import ELLIPSOID, HCYL, VCYL, TerrainCaster, primitives_of
+from .transforms import R_BODY_OPTICAL, Pose3D, rotate_columns, rotation_rpy, transform
+from .world import KIND_ID, WATER, World
+
+SKY = RUGD_CLASS_ID["sky"]
+CAMERA_FRAME = "camera_optical"
+
+
+@dataclass(frozen=True)
+class CameraIntrinsics:
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+    @property
+    def K(self) -> np.ndarray:
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    @property
+    def P(self) -> np.ndarray:
+        return np.hstack([self.K, np.zeros((3, 1))])
+
+    def project(self, points_optical: np.ndarray) -> np.ndarray:
+        """(N, 2) pixel coordinates of (N, 3) points in the optical frame (z > 0)."""
+        p = np.asarray(points_optical, float)
+        return np.stack([self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy], 1)
+
+
+def camera_intrinsics(spec: CameraSpec = CameraSpec()) -> CameraIntrinsics:
+    """Intrinsics of a camera spec (square pixels, centred principal point)."""
+    fx = (spec.width / 2.0) / math.tan(math.radians(spec.horizontal_fov_deg) / 2.0)
+    return CameraIntrinsics(spec.width, spec.height, fx, fx, (spec.width - 1) / 2.0, (spec.height - 1) / 2.0)
+
+
+def base_to_optical(mount: CameraMount) -> np.ndarray:
+    """4x4 transform of camera_optical in base_link."""
+    body = rotation_rpy(mount.roll_rad, mount.pitch_down_rad, mount.yaw_rad)
+    return transform(body @ R_BODY_OPTICAL, [mount.x, mount.y, mount.height])
+
+
+def camera_pose(robot_pose: Pose3D, mount: CameraMount) -> np.ndarray:
+    """4x4 transform of camera_optical in the world for a robot pose."""
+    return robot_pose.matrix() @ base_to_optical(mount)
+
+
+class CameraRenderer:
+    """Renders a world from a robot pose: `render(pose) -> (rgb uint8 HxWx3, class_ids uint8 HxW)`.
+
+    Class ids are RUGD ids, sky = 6, 255 where the ground lies outside the map. After a call,
+    `range_m` holds the distance along each pixel ray (inf for sky) and `depth` the optical z.
+    """
+
+    def __init__(self, world: World, spec: CameraSpec = CameraSpec(), mount: CameraMount = CameraMount(),
+                 far: float = 150.0):
+        self.world = world
+        self.spec = spec
+        self.mount = mount
+        self.intrinsics = camera_intrinsics(spec)
+        k = self.intrinsics
+        # Pixels are processed column by column, bottom to top: along that order the ray
+        # azimuth and slope both grow, so the terrain search sees nearly sorted queries.
+        # The grid is padded to whole 8x8 blocks (extra pixels right and below, cropped on output).
+        self._pad = (-(-k.width // BLOCK) * BLOCK, -(-k.height // BLOCK) * BLOCK)
+        width_pad, height_pad = self._pad
+        u = np.repeat(np.arange(width_pad, dtype=np.float64), height_pad)
+        v = np.tile(np.arange(height_pad - 1, -1, -1, dtype=np.float64), width_pad)
+        rays = np.stack([(u - k.cx) / k.fx, (v - k.cy) / k.fy, np.ones_like(u)], 0)
+        norm = np.linalg.norm(rays, axis=0)
+        self._rays = (rays / norm).astype(np.float32)
+        self._inv_norm = (1.0 / norm).astype(np.float32)  # optical z of each unit ray
+        pixel_angle = math.atan(1.0 / k.fx)
+        self.caster = TerrainCaster(world, far, azimuth_step=pixel_angle, near_step=0.12, relative_step=0.03,
+                                    refinements=0)
+        self.prims = primitives_of(world)
+        self.obstacles = ObstaclePass(self.prims, k, width_pad, height_pad, far)
+        self._prim_table = self._build_prim_table()
+        self.detail = detail_tile(world.seed)
+        # The same tile as int8 (1/32 steps): a quarter of the memory traffic for the per-pixel lookups.
+        self._detail_q = np.clip(np.round(self.detail * 32.0), -127, 127).astype(np.int8).ravel()
+        self.clouds = cloud_tile(world.seed)
+        texture = world.ground_texture
+        packed = np.zeros(texture.shape[:2] + (4,), np.uint8)
+        packed[..., :3] = texture
+        self._texture = packed.view(np.uint32).ravel()  # one gather fetches a texel's RGB
+        radius = np.hypot((u - k.cx) / k.width, (v - k.cy) / k.height)
+        # Vignetting, with the 0..255 output scale folded in.
+        self._vignette = (255.0 * (1.0 - 0.35 * radius**2)).astype(np.float32)[:, None]
+        self._haze_vignetted = self._vignette * np.asarray(world.look.haze_colour, np.float32)[None, :]
+        self.range_m = np.full(width_pad * height_pad, np.inf, np.float32)
+
+    def _to_image(self, values: np.ndarray) -> np.ndarray:
+        """Pixel-order values (column-major, bottom-up) as an HxW(xC) image."""
+        k = self.intrinsics
+        grid = values.reshape(self._pad + values.shape[1:])[:, ::-1]  # now (u, v) with v growing
+        return np.ascontiguousarray(np.swapaxes(grid[: k.width, : k.height], 0, 1))
+
+    @property
+    def depth(self) -> np.ndarray:
+        """Optical-frame z of the last render's hits (HxW, inf for sky)."""
+        return self._to_image(self.range_m * self._inv_norm)
+
+    @property
+    def range_image(self) -> np.ndarray:
+        """Distance along each pixel's ray in the last render (HxW, inf for sky)."""
+        return self._to_image(self.range_m)
+
+    def render(self, robot_pose: Pose3D) -> tuple[np.ndarray, np.ndarray]:
+        return self.render_from(camera_pose(robot_pose, self.mount))
+
+    def render_from(self, world_from_optical: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Render from a camera_optical pose in the world (4x4)."""
+        rotation = world_from_optical[:3, :3]
+        origin = tuple(float(c) for c in world_from_optical[:3, 3])
+        dirs = rotate_columns(rotation, self._rays)
+        dx, dy, dz = dirs[0], dirs[1], dirs[2]
+        t = self.caster.cast(origin, dx, dy, dz)
+        prim = np.full(t.shape, -1, np.int32)
+        self.obstacles.run(world_from_optical, dirs, t, prim)
+        self.range_m = t
+
+        classes = np.full(t.shape, SKY, np.uint8)
+        colour = np.empty((t.size, 3), np.float32)
+        hit = np.isfinite(t)
+        ground = np.nonzero(hit & (prim < 0))[0]
+        obstacle = np.nonzero(prim >= 0)[0]
+        sky = np.nonzero(~hit)[0]
+        colour[ground] = self._shade_ground(origin, dirs, t, ground, classes)
+        if obstacle.size:
+            colour[obstacle] = self._shade_obstacles(origin, dirs, t, prim, obstacle, classes)
+        colour[sky] = self._sky(origin, dx[sky], dy[sky], dz[sky])
+        # Distance haze everywhere (sky: t = inf, fog 0 -> haze colour would be wrong, so fog 1).
+        look = self.world.look
+        fog = np.exp(t * np.float32(-1.0 / look.haze_distance))
+        fog[sky] = 1.0
+        # colour * fog + haze * (1 - fog), then vignetting (with the 0..255 scale) in one factor.
+        scale = fog[:, None] * self._vignette
+        haze = np.asarray(look.haze_colour, np.float32)
+        colour -= haze
+        colour *= scale
+        colour += self._haze_vignetted
+        np.clip(colour, 0.0, 255.0, out=colour)
+        return self._to_image(colour.astype(np.uint8)), self._to_image(classes)
+
+    # -- shading -------------------------------------------------------------------------------
+    def _shade_ground(self, origin, dirs, t, idx, classes) -> np.ndarray:
+        world = self.world
+        td = t[idx]
+        px = np.float32(origin[0]) + td * dirs[0, idx]
+        py = np.float32(origin[1]) + td * dirs[1, idx]
+        flat, inside = world.flat_cell(px, py)
+        cls = np.take(world.class_map.ravel(), flat)
+        cls[~inside] = IGNORE_INDEX
+        classes[idx] = cls
+        texels = np.take(self._texture, flat).view(np.uint8).reshape(-1, 4)
+        base = texels[:, :3].astype(np.float32)
+        base *= np.float32(1 / 255)
+        if not inside.all():
+            base[~inside] = (0.33, 0.37, 0.30)
+        mask = self.detail.shape[0] - 1
+        per_m = np.float32(DETAIL_TEXELS_PER_M)
+        ti = ((py * per_m).astype(np.int32) & mask) * (mask + 1) + ((px * per_m).astype(np.int32) & mask)
+        gain = np.take(DETAIL_AMPLITUDE, cls) * np.clip(np.float32(8.0 / 32.0) / td, 0.3 / 32.0, 1.0 / 32.0)
+        base *= (np.float32(1.0) + gain * np.take(self._detail_q, ti))[:, None]
+        water = np.nonzero(cls == WATER)[0]
+        if water.size:
+            base[water] = self._water(origin, dirs[:, idx[water]], px[water], py[water], base[water])
+        return base
+
+    def _water(self, origin, d, px, py, body):
+        size = self.detail.shape[0]
+        tile = self.detail.ravel()
+
+        def sample(x, y):
+            return tile[(np.floor(y * 30).astype(np.int64) % size) * size + np.floor(x * 30).astype(np.int64) % size]
+
+        h0 = sample(px, py)
+        gx = sample(px + 0.1, py) - h0
+        gy = sample(px, py + 0.1) - h0
+        nx, ny, nz = -0.04 * gx, -0.04 * gy, np.ones_like(gx)
+        norm = np.sqrt(nx * nx + ny * ny + nz * nz)
+        nx, ny, nz = nx / norm, ny / norm, nz / norm
+        dot = d[0] * nx + d[1] * ny + d[2] * nz
+        rx, ry, rz = d[0] - 2 * dot * nx, d[1] - 2 * dot * ny, np.abs(d[2] - 2 * dot * nz)
+        cos_i = np.clip(-dot, 0.0, 1.0)
+        fresnel = (0.02 + 0.98 * (1.0 - cos_i) ** 5)[:, None]
+        reflected = self._sky(origin, rx, ry, rz) * 0.92
+        return reflected * fresnel + body * (1 - fresnel)
+
+    def _shade_obstacles(self, origin, dirs, t, prim, idx, classes) -> np.ndarray:
+        tab = self._prim_table
+        ids = prim[idx]
+        td = t[idx]
+        px = np.float32(origin[0]) + td * dirs[0, idx]
+        py = np.float32(origin[1]) + td * dirs[1, idx]
+        pz = np.float32(origin[2]) + td * dirs[2, idx]
+        classes[idx] = self.prims.class_id[ids]
+        qx = px - tab["cx"][ids]
+        qy = py - tab["cy"][ids]
+        qz = pz - tab["cz"][ids]
+        # Normals: cylinders radial in xy, ellipsoids scaled by (a/b)^2 in z; special faces below.
+        nx, ny, nz = qx.copy(), qy.copy(), qz * tab["k2"][ids]
+        kind = tab["kind"][ids]
+        top = np.nonzero((kind == VCYL) & (pz >= tab["z1"][ids] - 1e-4))[0]
+        nx[top], ny[top], nz[top] = 0.0, 0.0, 1.0
+        logs = np.nonzero(kind == HCYL)[0]
+        if logs.size:
+            from .raycast import normals
+
+            nx[logs], ny[logs], nz[logs] = normals(self.prims, ids[logs], px[logs], py[logs], pz[logs])
+        norm = np.float32(1.0) / (np.sqrt(nx * nx + ny * ny + nz * nz) + np.float32(1e-9))
+        albedo = tab["albedo"][ids]
+        size = self.detail.shape[0]
+        mask = size - 1
+        cyl = tab["cyl"][ids]
+        # Texture coordinates in tile texels: bark is streaked along the trunk, leaves are blobs.
+        around = np.arctan2(qy, qx) * tab["a"][ids]
+        # Round shapes take the texture along the plane facing their normal's largest axis.
+        ax, ay, az = np.abs(nx), np.abs(ny), np.abs(nz)
+        up = (az >= ax) & (az >= ay)
+        side_u = np.where(ax >= ay, py, px)
+        round_u = np.where(up, px, side_u) * np.float32(70.0)
+        round_v = np.where(up, py, pz) * np.float32(70.0)
+        tu = np.where(cyl, around * np.float32(160.0), round_u)
+        tv = np.where(kind == VCYL, pz * np.float32(12.0), np.where(cyl, pz * np.float32(70.0), round_v))
+        tex = np.take(self._detail_q, (tv.astype(np.int32) & mask) * size + (tu.astype(np.int32) & mask))
+        albedo *= np.clip(np.float32(1.0) + tab["texture_amp"][ids] * np.float32(1 / 32) * tex, 0.25, 1.8)[:, None]
+        look = self.world.look
+        sun = np.asarray(look.sun_direction, np.float32)
+        lambert = np.clip((nx * sun[0] + ny * sun[1] + nz * sun[2]) * norm, 0.0, 1.0)
+        leafy = tab["leafy"][ids]
+        occlusion = np.where(leafy, np.float32(0.75) + np.float32(0.25) * nz * norm, np.float32(1.0))
+        light = np.float32(look.ambient) * occlusion + np.float32(1 - look.ambient) * tab["diffuse"][ids] * lambert
+        light *= np.float32(look.exposure)
+        albedo *= light[:, None]
+        albedo *= np.asarray(look.sun_colour, np.float32)
+        return albedo
+
+    def _build_prim_table(self) -> dict:
+        """Per-primitive shading constants (float32), gathered per pixel by primitive id."""
+        prims, obs = self.prims, self.world.obstacles
+        kind_of = obs.kind[prims.obstacle] if len(prims) else np.zeros(0, int)
+        names = np.where(kind_of == KIND_ID["tree"], np.where(prims.part == 1, "foliage", "bark"),
+                         np.array([("tree", "pole", "log", "rock", "bush")[k] for k in kind_of], dtype=object))
+        names = np.where(names == "tree", "bark", names)
+        albedo = np.array([OBSTACLE_ALBEDO[str(n)] for n in names], np.float32).reshape(-1, 3)
+        albedo *= obs.tint[prims.obstacle].astype(np.float32)
+        leafy = np.isin(names, ["foliage", "bush"])
+        return {
+            "cx": prims.cx.astype(np.float32), "cy": prims.cy.astype(np.float32), "cz": prims.cz.astype(np.float32),
+            "a": prims.a.astype(np.float32), "z1": prims.z1.astype(np.float32), "kind": prims.kind,
+            "k2": np.where(prims.kind == ELLIPSOID, (prims.a / np.maximum(prims.b, 1e-9)) ** 2, 0.0).astype(np.float32),
+            "cyl": prims.kind != ELLIPSOID, "albedo": albedo, "leafy": leafy,
+            "texture_amp": np.where(leafy, 0.45, 0.22).astype(np.float32),
+            "diffuse": np.where(names == "bark", 0.6, 1.2).astype(np.float32),  # trunks sit in the crown's shade
+        }
+
+    def _sky(self, origin, dx, dy, dz) -> np.ndarray:
+        """Sky colour of view directions: horizon-to-zenith gradient, a cloud layer, sun glow."""
+        look = self.world.look
+        up = np.clip(dz, 0.0, 1.0)
+        horizon = np.asarray(look.sky_horizon, np.float32)
+        zenith = np.asarray(look.sky_zenith, np.float32)
+        colour = np.sqrt(up)[:, None] * (zenith - horizon) + horizon
+        size = self.clouds.shape[0]
+        # Cloud layer 800 m up with 25 m texels; rays near the horizon are capped at 40 km.
+        reach = np.float32(800.0 / 25.0) / np.maximum(up, np.float32(0.02))
+        cu = (np.float32(origin[0] / 25.0) + reach * dx).astype(np.int32) & (size - 1)
+        cv = (np.float32(origin[1] / 25.0) + reach * dy).astype(np.int32) & (size - 1)
+        density = np.take(self.clouds.ravel(), cv * size + cu)
+        cover = np.float32(1.0 - look.cloud_cover)
+        cloud = np.clip((density - cover) * np.float32(1 / 0.15), 0.0, 1.0) * np.clip(up * 8.0, 0.0, 1.0)
+        shade = np.float32(0.82) + np.float32(0.18) * density
+        colour += (shade[:, None] - colour) * cloud[:, None]
+        sun = np.asarray(look.sun_direction, np.float32)
+        glow = np.exp((dx * sun[0] + dy * sun[1] + dz * sun[2] - 1.0) * np.float32(40.0)) * np.float32(0.35)
+        colour += glow[:, None]
+        return colour

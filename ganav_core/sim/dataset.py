@@ -1,0 +1,159 @@
+"""`ganav sim dataset`: synthetic image/label pairs in the RUGD directory layout.
+
+    OUT/RUGD_frames-with-annotations/<scenario>/<scenario>_<00000>.png   RGB frames
+    OUT/RUGD_annotations/<scenario>/<scenario>_<00000>.png               RUGD colour-coded labels
+    OUT/ganav_sim_dataset.json                                           how it was made, counts
+
+One folder per scenario, as RUGD has one per sequence. Each world serves `frames_per_world`
+views: 60 % from the designed route (or anywhere in off_road) with jittered heading, the rest
+from random passable places; camera height, pitch and field of view vary a little around the
+Jackal and Husky mounts so the model does not learn one horizon line. Void (outside the map)
+is black (0, 0, 0), RUGD's void colour.
+"""
+from __future__ import annotations
+
+import json
+import math
+import os
+import shutil
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..errors import GanavError
+from ..robots import CameraMount, CameraSpec, load_robot
+from .camera import CameraRenderer
+from .preview import colour_labels
+from .robot import footprint_samples, terrain_attitude
+from .scenarios import SCENARIOS, make_world
+from .transforms import Pose3D
+from .world import WATER, World
+
+FRAMES_DIR = "RUGD_frames-with-annotations"
+LABELS_DIR = "RUGD_annotations"
+MANIFEST = "ganav_sim_dataset.json"
+
+
+@dataclass
+class DatasetReport:
+    out: Path
+    frames: dict[str, int] = field(default_factory=dict)
+    class_pixels: list[int] = field(default_factory=lambda: [0] * 256)
+    skipped: bool = False
+
+
+def _pick_pose(world: World, rng: np.random.Generator, half_x: float, half_y: float) -> Pose3D:
+    circles = world.obstacles.footprint_circles()
+    x0, x1, y0, y1 = world.extent
+    for _ in range(200):
+        if len(world.route) and rng.uniform() < 0.6:
+            i = int(rng.integers(0, len(world.route) - 20))
+            (x, y), ahead = world.route[i], world.route[i + 19]
+            yaw = math.atan2(ahead[1] - y, ahead[0] - x) + (math.pi if rng.uniform() < 0.3 else 0.0)
+            normal = yaw + math.pi / 2
+            lateral = rng.normal(0.0, 0.8)
+            x, y = x + lateral * math.cos(normal), y + lateral * math.sin(normal)
+            yaw += rng.normal(0.0, 0.35)
+        else:
+            x, y = rng.uniform(x0 + 5, x1 - 5), rng.uniform(y0 + 5, y1 - 5)
+            to_goal = math.atan2(world.goal.y - y, world.goal.x - x)
+            yaw = to_goal + rng.normal(0.0, 1.2)
+        if world.class_at(x, y) == WATER:
+            continue
+        if len(circles) and np.min(np.hypot(circles[:, 0] - x, circles[:, 1] - y) - circles[:, 2]) < 0.8:
+            continue
+        z, roll, pitch = terrain_attitude(world, x, y, yaw, footprint_samples(half_x, half_y))
+        return Pose3D(float(x), float(y), z, roll, pitch, float(yaw))
+    return Pose3D(world.start.x, world.start.y, float(world.height_at(world.start.x, world.start.y)), 0.0, 0.0,
+                  world.start.yaw)
+
+
+def _check_out(out: Path, recipe: dict) -> bool:
+    if out.exists() and not out.is_dir():
+        raise GanavError(f"--out {out} is a file, not a folder")
+    if not out.exists() or not any(out.iterdir()):
+        return False
+    manifest = out / MANIFEST
+    if not manifest.is_file():
+        raise GanavError(f"--out {out} is not empty and holds no synthetic dataset; choose a new folder")
+    try:
+        made = json.loads(manifest.read_text()).get("recipe")
+    except ValueError:
+        made = None
+    if made != recipe:
+        raise GanavError(f"--out {out} already holds a different dataset; choose a new folder or remove it")
+    return True
+
+
+def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width: int = 688, height: int = 550,
+                  frames_per_world: int = 20, progress=None) -> DatasetReport:
+    """Render `n` frames (spread over `scenarios` in turn) with exact labels into `out`."""
+    out = Path(out)
+    scenarios = tuple(scenarios)
+    if isinstance(n, bool) or not isinstance(n, int) or n <= 0:
+        raise GanavError(f"--n must be a positive integer, got {n!r}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise GanavError(f"--seed must be a non-negative integer, got {seed!r}")
+    unknown = [s for s in scenarios if s not in SCENARIOS]
+    if unknown or not scenarios:
+        raise GanavError(f"unknown scenario {unknown[0] if unknown else ''!r}; choose from {', '.join(SCENARIOS)}")
+    if not (16 <= width <= 4096 and 16 <= height <= 4096):
+        raise GanavError(f"image size {width}x{height} is outside 16..4096")
+    if frames_per_world <= 0:
+        raise GanavError("--frames-per-world must be positive")
+    recipe = dict(n=n, seed=seed, scenarios=list(scenarios), width=width, height=height,
+                  frames_per_world=frames_per_world)
+    if _check_out(out, recipe):
+        return DatasetReport(out=out, skipped=True)
+    profiles = [load_robot("jackal"), load_robot("husky")]
+    tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
+    shutil.rmtree(tmp, ignore_errors=True)
+    report = DatasetReport(out=out)
+    counts = np.zeros(256, np.int64)
+    try:
+        per_scenario = {s: [i for i in range(n) if i % len(scenarios) == k] for k, s in enumerate(scenarios)}
+        done = 0
+        for k, scenario in enumerate(scenarios):
+            (tmp / FRAMES_DIR / scenario).mkdir(parents=True)
+            (tmp / LABELS_DIR / scenario).mkdir(parents=True)
+            frames = len(per_scenario[scenario])
+            for frame in range(frames):
+                world_index, view = divmod(frame, frames_per_world)
+                if view == 0:
+                    world = make_world(scenario, seed * 1000 + world_index)
+                    rng = np.random.default_rng([seed, k, world_index, 11])
+                    renderers = {}
+                profile = profiles[int(rng.integers(0, 2))]
+                mount = profile.camera_mount
+                mount = CameraMount(x=mount.x, y=mount.y, height=mount.height * rng.uniform(0.85, 1.2),
+                                    pitch_down_deg=mount.pitch_down_deg + rng.uniform(-5.0, 6.0),
+                                    roll_deg=rng.normal(0.0, 1.0))
+                fov = float(rng.choice([60.0, 70.0, 70.0, 80.0]))
+                key = fov
+                if key not in renderers:
+                    renderers[key] = CameraRenderer(world, CameraSpec(width=width, height=height, horizontal_fov_deg=fov))
+                renderer = renderers[key]
+                renderer.mount = mount
+                pose = _pick_pose(world, rng, profile.footprint_half_x, profile.footprint_half_y)
+                rgb, classes = renderer.render(pose)
+                name = f"{scenario}_{frame:05d}.png"
+                cv2.imwrite(str(tmp / FRAMES_DIR / scenario / name), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+                cv2.imwrite(str(tmp / LABELS_DIR / scenario / name), cv2.cvtColor(colour_labels(classes), cv2.COLOR_RGB2BGR))
+                counts += np.bincount(classes.ravel(), minlength=256)
+                done += 1
+                if progress is not None:
+                    progress(done, n)
+            report.frames[scenario] = frames
+        report.class_pixels = counts.tolist()
+        manifest = dict(recipe=recipe, frames=report.frames, layout=[FRAMES_DIR, LABELS_DIR],
+                        class_pixels={str(i): int(c) for i, c in enumerate(counts) if c})
+        (tmp / MANIFEST).write_text(json.dumps(manifest, indent=1, sort_keys=True))
+        if out.exists():
+            out.rmdir()
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return report
