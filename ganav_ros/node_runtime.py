@@ -1,0 +1,35 @@
+"""Starting and stopping a node: localhost DDS, one-line errors, clean shutdown on Ctrl-C."""
+from __future__ import annotations
+
+import sys
+
+from ganav_core.errors import GanavError
+
+from .dds import localhost_dds
+
+
+def run_node(name: str, factory, args=None) -> int:
+    """rclpy.init, build the node (a GanavError stops it with one line, exit 2), spin until shutdown."""
+    localhost_dds()
+    import rclpy
+    from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+    rclpy.init(args=args if args is not None else sys.argv)
+    node = None
+    try:
+        try:
+            node = factory()
+        except GanavError as exc:
+            print(f"{name}: error: {exc}", file=sys.stderr)
+            return 2
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        if rclpy.ok():
+            rclpy.shutdown()
+    return 0
