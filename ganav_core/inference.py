@@ -1,12 +1,19 @@
-"""Segmenter: checkpoint -> preprocess -> network -> group mask at the image's resolution.
+"""Segmenter: checkpoint -> preprocess -> torch or onnxruntime -> group mask at the image's resolution.
 
-This is the torch runtime; the ROS segmentation node and `ganav predict` call it. The input is an
-RGB uint8 image of any size; it is resized to the checkpoint's input size, normalised with the
-checkpoint's mean/std, and the logits are upsampled back to the image before the argmax.
+The input is an RGB uint8 image of any size; it is resized to the network input size (the
+checkpoint's, or a parameter), normalised with the checkpoint's mean/std, and the logits are
+upsampled bilinearly back to the image before the argmax, identically for both backends.
+
+Backends: `torch` (CPU, or CUDA with fp16 weights) and `onnxruntime` (the ONNX graph is exported on
+first use and cached beside the checkpoint, keyed by the checkpoint's hash and the input size; a
+read-only checkpoint folder falls back to ~/.cache/ganav).
 """
 from __future__ import annotations
 
+import hashlib
+import os
 from pathlib import Path
+from typing import Literal
 
 import cv2
 import numpy as np
@@ -15,10 +22,10 @@ import torch
 from .checkpoint import Checkpoint, load_checkpoint
 from .errors import GanavError
 from .groups.grouping import Grouping
-from .model.blocks import resize
 from .paths import WEIGHTS_DIR
 
 SHIPPED_CHECKPOINT = WEIGHTS_DIR / "ganav_r16_synthetic.pt"
+Backend = Literal["torch", "onnxruntime"]
 
 
 def default_checkpoint() -> Path:
@@ -27,38 +34,81 @@ def default_checkpoint() -> Path:
     return SHIPPED_CHECKPOINT
 
 
-class Segmenter:
-    """`segmenter(rgb) -> uint8 group mask`; `segment(rgb, with_confidence=True)` adds max softmax."""
+def file_digest(path: Path, length: int = 12) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()[:length]
 
-    def __init__(self, checkpoint: str | Path | Checkpoint | None = None, device: str = "cpu",
+
+def onnx_cache_path(checkpoint: Path, height: int, width: int) -> Path:
+    """`<checkpoint stem>.<sha256[:12]>.<H>x<W>.onnx` beside the checkpoint, or in ~/.cache/ganav."""
+    name = f"{checkpoint.stem}.{file_digest(checkpoint)}.{height}x{width}.onnx"
+    if os.access(checkpoint.parent, os.W_OK):
+        return checkpoint.parent / name
+    cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "ganav"
+    return cache / name
+
+
+class Segmenter:
+    """`segmenter(rgb) -> uint8 group mask`; `segment(rgb, with_confidence=True)` adds the max softmax."""
+
+    def __init__(self, checkpoint: str | Path | None = None, backend: Backend = "torch", device: str = "cpu",
                  input_size: tuple[int, int] | None = None, threads: int | None = None,
-                 expected_grouping: Grouping | None = None) -> None:
-        ck = checkpoint if isinstance(checkpoint, Checkpoint) else load_checkpoint(checkpoint or default_checkpoint())
+                 expected_grouping: Grouping | None = None, fp16: bool | None = None) -> None:
+        path = Path(checkpoint) if checkpoint else default_checkpoint()
+        ck: Checkpoint = load_checkpoint(path)
         if "grouping" not in ck.meta:
-            raise GanavError("checkpoint has no grouping metadata; it cannot name its groups")
+            raise GanavError(f"{path}: checkpoint has no grouping metadata; it cannot name its groups")
         self.grouping = Grouping.from_metadata(ck.meta["grouping"])
         if expected_grouping is not None:
             self.grouping.check_same(expected_grouping)
-        if threads:
-            torch.set_num_threads(threads)
-        self.device = torch.device(device)
-        self.model = ck.build().to(self.device)
         size = input_size or ck.meta.get("input_size")
         if not size or len(size) != 2 or min(size) <= 0:
             raise GanavError(f"input size must be two positive numbers (H, W), got {size!r}")
         self.input_size = (int(size[0]), int(size[1]))
+        self.meta, self.checkpoint_path, self.backend = ck.meta, path, backend
+        self.device = torch.device(device)
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            raise GanavError("device cuda: torch sees no CUDA device (install a CUDA build of torch)")
+        if threads:
+            torch.set_num_threads(threads)
+        self._half = bool(fp16 if fp16 is not None else self.device.type == "cuda")
+        if backend == "torch":
+            self.model = ck.build().to(self.device)
+            if self._half:
+                self.model.half()
+            self._session = None
+        elif backend == "onnxruntime":
+            from .export import export_onnx, onnx_session
+
+            onnx_path = onnx_cache_path(path, *self.input_size)
+            if not onnx_path.is_file():
+                export_onnx(ck.build(), onnx_path, *self.input_size)
+            providers = ["CUDAExecutionProvider", "CPUExecutionProvider"] if self.device.type == "cuda" else None
+            self._session = onnx_session(onnx_path, threads or 0, providers)
+            self.onnx_path = onnx_path
+            self.model = None
+        else:
+            raise GanavError(f"backend: {backend!r} is not allowed; use 'torch' or 'onnxruntime'")
         norm = ck.meta.get("normalization", {})
         mean = np.asarray(norm.get("mean", (123.675, 116.28, 103.53)), dtype=np.float32)
         std = np.asarray(norm.get("std", (58.395, 57.12, 57.375)), dtype=np.float32)
         self._scale = (1.0 / std).reshape(1, 1, 3)
         self._offset = (-mean / std).reshape(1, 1, 3)
         h, w = self.input_size
-        # Reused per frame: the resized uint8 image and the normalised float input.
+        # Reused per frame: the resized uint8 image and the normalised float input (1, 3, H, W).
         self._resized = np.empty((h, w, 3), dtype=np.uint8)
-        self._normalised = np.empty((h, w, 3), dtype=np.float32)
-        self.meta = ck.meta
+        self._hwc = np.empty((h, w, 3), dtype=np.float32)
+        self._input = np.empty((1, 3, h, w), dtype=np.float32)
 
-    def preprocess(self, rgb: np.ndarray) -> torch.Tensor:
+    @property
+    def num_groups(self) -> int:
+        return self.grouping.num_groups
+
+    def preprocess(self, rgb: np.ndarray) -> np.ndarray:
+        """Resize and normalise into the reused (1, 3, H, W) float32 buffer."""
         if not isinstance(rgb, np.ndarray) or rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3:
             shape = getattr(rgb, "shape", None)
             raise GanavError(f"segmenter input: expected an H x W x 3 uint8 RGB image, got {shape} "
@@ -70,17 +120,39 @@ class Segmenter:
             np.copyto(self._resized, rgb)
         else:
             cv2.resize(rgb, (w, h), dst=self._resized, interpolation=cv2.INTER_LINEAR)
-        np.multiply(self._resized, self._scale, out=self._normalised)
-        self._normalised += self._offset
-        return torch.from_numpy(self._normalised).permute(2, 0, 1).unsqueeze(0).to(self.device)
+        np.multiply(self._resized, self._scale, out=self._hwc)
+        self._hwc += self._offset
+        self._input[0] = self._hwc.transpose(2, 0, 1)
+        return self._input
 
-    @torch.inference_mode()
+    def network_logits(self, rgb: np.ndarray) -> np.ndarray:
+        """(G, h, w) float32 logits at the network's input size."""
+        x = self.preprocess(rgb)
+        if self._session is not None:
+            from .export import run_onnx
+
+            return run_onnx(self._session, x)[0]
+        tensor = torch.from_numpy(x).to(self.device)
+        with torch.inference_mode():
+            return self.model(tensor.half() if self._half else tensor)[0].float().cpu().numpy()
+
+    def logits(self, rgb: np.ndarray) -> np.ndarray:
+        """(H, W, G) float32 logits at the image's resolution (bilinear, half-pixel centres as torch's
+        align_corners=False; OpenCV does it in a few ms where a channel-first torch argmax takes tens)."""
+        small = np.ascontiguousarray(self.network_logits(rgb).transpose(1, 2, 0))
+        h, w = rgb.shape[:2]
+        if small.shape[:2] == (h, w):
+            return small
+        up = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
+        return up if up.ndim == 3 else up[..., None]
+
     def segment(self, rgb: np.ndarray, with_confidence: bool = False):
-        logits = resize(self.model(self.preprocess(rgb)), rgb.shape[:2])[0]
-        if with_confidence:
-            probs = logits.softmax(0)
-            confidence, mask = probs.max(0)
-            return mask.to(torch.uint8).cpu().numpy(), confidence.cpu().numpy()
-        return logits.argmax(0).to(torch.uint8).cpu().numpy()
+        logits = self.logits(rgb)
+        mask = logits.argmax(axis=2).astype(np.uint8)
+        if not with_confidence:
+            return mask
+        top = logits.max(axis=2, keepdims=True)
+        confidence = 1.0 / np.exp(logits - top).sum(axis=2)  # the max softmax probability
+        return mask, confidence.astype(np.float32)
 
     __call__ = segment

@@ -8,7 +8,9 @@ import importlib
 
 # name -> one-line help; the module ganav_core.bench.<name> implements it.
 BENCHMARKS = {
+    "sim": "ms per camera frame (640x480) and per LiDAR scan of the synthetic sensors, one thread",
     "model": "img/s per variant, torch eager vs onnxruntime, interleaved",
+    "segmentation": "the Segmenter per variant and backend at the node's input size, interleaved",
 }
 
 

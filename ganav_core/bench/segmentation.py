@@ -1,0 +1,69 @@
+"""`ganav bench segmentation`: the Segmenter (preprocess, network, upsample, argmax) on 640 x 480 camera
+frames at the node's input size, per variant and backend, measured interleaved."""
+from __future__ import annotations
+
+import json
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ..checkpoint import save_checkpoint
+from ..errors import GanavError
+from ..groups.grouping import load_grouping
+from ..inference import Segmenter
+from ..model import VARIANTS, build_model
+
+NODE_INPUT_SIZE = (240, 320)
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--variant", nargs="+", default=list(VARIANTS), choices=VARIANTS, metavar="V")
+    p.add_argument("--backend", nargs="+", default=["torch", "onnxruntime"], choices=["torch", "onnxruntime"])
+    p.add_argument("--size", nargs=2, type=int, default=list(NODE_INPUT_SIZE), metavar=("H", "W"),
+                   help="network input size (default 240 320, the node's)")
+    p.add_argument("--frame", nargs=2, type=int, default=[480, 640], metavar=("H", "W"), help="camera frame size")
+    p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--rounds", type=int, default=5)
+    p.add_argument("--iterations", type=int, default=5)
+
+
+def run(args) -> int:
+    if min(*args.size, *args.frame, args.threads, args.rounds, args.iterations) <= 0:
+        raise GanavError("bench segmentation: sizes, --threads, --rounds and --iterations must be positive")
+    torch.set_num_threads(args.threads)
+    frame = np.random.default_rng(0).integers(0, 256, (*args.frame, 3), dtype=np.uint8)
+    meta = {"grouping": load_grouping("rugd_6").to_metadata(), "input_size": list(args.size)}
+    segmenters = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for variant in args.variant:
+            ck = save_checkpoint(Path(tmp) / f"{variant}.pt", build_model(variant=variant, aux_heads=False), meta)
+            for backend in args.backend:
+                segmenters[(variant, backend)] = Segmenter(ck, backend=backend, threads=args.threads)
+        latencies = {key: [] for key in segmenters}
+        for seg in segmenters.values():
+            seg(frame)  # warm-up (and the ONNX export)
+        for _ in range(args.rounds):
+            for key, seg in segmenters.items():
+                for _ in range(args.iterations):
+                    start = time.perf_counter()
+                    seg(frame)
+                    latencies[key].append(time.perf_counter() - start)
+    rows = []
+    for (variant, backend), values in latencies.items():
+        ms = np.asarray(values) * 1e3
+        rows.append({"variant": variant, "backend": backend, "img_per_s": 1.0 / statistics.median(values),
+                     "latency_median_ms": float(np.median(ms)), "latency_p95_ms": float(np.percentile(ms, 95))})
+    print(f"Segmenter on {args.frame[1]}x{args.frame[0]} frames, network input {args.size[0]} x {args.size[1]} "
+          f"(H x W), {args.threads} threads, {args.rounds} interleaved rounds x {args.iterations} frames")
+    print(f"{'variant':<14}{'backend':<13}{'img/s':>8}{'median ms':>11}{'p95 ms':>9}")
+    for r in rows:
+        print(f"{r['variant']:<14}{r['backend']:<13}{r['img_per_s']:>8.1f}{r['latency_median_ms']:>11.1f}"
+              f"{r['latency_p95_ms']:>9.1f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"input_size": args.size, "frame": args.frame, "threads": args.threads,
+                                               "results": rows}, indent=2))
+    return 0
