@@ -33,16 +33,23 @@ class StreamHealth:
         self.clock = clock
         self.received = 0
         self.processed = 0
-        self.dropped = 0
+        self.dropped = 0  # replaced by a newer input before processing started
+        self.lost = 0  # never reached the node: gaps in the publisher's sequence numbers
+        self._last_sequence: int | None = None
         self.bad: Counter[str] = Counter()
         self.last_bad: dict[str, str] = {}
         self.latencies: dict[str, LatencyWindow] = {}
         self._done_times: deque[float] = deque(maxlen=window)
         self._last_input: float | None = None
 
-    def on_input(self) -> None:
+    def on_input(self, sequence: int | None = None) -> None:
+        """One input arrived; `sequence` (the publisher's sequence number) reveals inputs lost on the way."""
         self.received += 1
         self._last_input = self.clock()
+        if sequence is not None:
+            if self._last_sequence is not None and sequence > self._last_sequence + 1:
+                self.lost += sequence - self._last_sequence - 1
+            self._last_sequence = sequence  # a restarted publisher (smaller number) starts over
 
     def on_drop(self, count: int = 1) -> None:
         self.dropped += count
@@ -70,7 +77,7 @@ class StreamHealth:
         return None if self._last_input is None else self.clock() - self._last_input
 
     def snapshot(self) -> dict:
-        out: dict = {"received": self.received, "processed": self.processed, "dropped": self.dropped,
+        out: dict = {"received": self.received, "processed": self.processed, "dropped": self.dropped, "lost": self.lost,
                      "bad_messages": sum(self.bad.values()), "rate_hz": self.rate_hz()}
         age = self.input_age_s()
         if age is not None:

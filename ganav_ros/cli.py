@@ -1,0 +1,59 @@
+"""`ganav-ros`: the ROS side's command line (replay and record bags; launch and demo come with the stack)."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ganav_core.errors import GanavError
+
+
+def _replay(args) -> int:
+    from .replay import replay
+
+    report = replay(args.bag, rate=args.rate, max_speed=args.max, topics=args.topics, record=args.record,
+                    record_topics=args.record_topics, wait=args.wait, settle=args.settle,
+                    progress=not args.quiet, clock=args.clock)
+    for topic, n in sorted(report.published.items()):
+        print(f"published {n:6d} {topic}")
+    for topic, n in sorted(report.recorded.items()):
+        print(f"recorded  {n:6d} {topic}")
+    if report.interrupted:
+        print("interrupted; the recording is closed and readable", file=sys.stderr)
+        return 130
+    print(f"bag {report.bag_duration_s:.1f} s played in {report.wall_s:.1f} s")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="ganav-ros", description="GA-Nav ROS 2 tools")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    p = sub.add_parser("replay", help="play a rosbag2 bag into the ROS graph, optionally recording topics")
+    p.add_argument("bag", help="rosbag2 folder (MCAP or sqlite3 storage)")
+    speed = p.add_mutually_exclusive_group()
+    speed.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
+    speed.add_argument("--max", action="store_true", help="as fast as subscribers acknowledge")
+    p.add_argument("--topics", nargs="+", metavar="T", help="play only these topics")
+    p.add_argument("--record", metavar="OUT", help="record into this new rosbag2 folder (MCAP storage)")
+    p.add_argument("--record-topics", nargs="+", metavar="T", default=[], help="topics to record")
+    p.add_argument("--wait", type=float, default=3.0, help="seconds to wait for subscribers/publishers (default 3)")
+    p.add_argument("--settle", type=float, default=1.0, help="seconds to keep recording after the last message")
+    p.add_argument("--clock", action="store_true", help="publish the bag time on /clock (for use_sim_time)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_replay)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if args.command == "replay" and args.record and not args.record_topics:
+        print("ganav-ros replay: error: --record needs --record-topics", file=sys.stderr)
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except GanavError as exc:
+        print(f"ganav-ros {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

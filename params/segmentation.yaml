@@ -1,0 +1,19 @@
+# segmentation_node parameters (ROS parameter-file form). Pass with
+#   segmentation_node --ros-args --params-file params/segmentation.yaml
+# Empty strings mean "default": checkpoint "" = the shipped one, input_size [] = the checkpoint's.
+segmentation_node:
+  ros__parameters:
+    checkpoint: ""                 # a GA-Nav checkpoint (.pt); "" = ganav_core/weights/ganav_r16_synthetic.pt
+    backend: onnxruntime           # torch | onnxruntime (the ONNX graph is exported once and cached)
+    device: cpu                    # cpu | cuda (torch fp16 on CUDA)
+    input_size: [240, 320]         # network input H, W
+    threads: 2                     # intra-op threads
+    image_topic: /camera/image_raw
+    compressed: false              # true: subscribe <image_topic>/compressed (JPEG or PNG)
+    groups_topic: /ganav/groups
+    overlay_topic: /ganav/overlay
+    overlay_rate: 2.0              # Hz; 0 disables the overlay
+    overlay_alpha: 0.5
+    queue_depth: 1                 # sensor QoS depth: the newest frame wins
+    diagnostics_rate: 1.0          # Hz
+    stale_after: 2.0               # s without an image -> STALE on /diagnostics

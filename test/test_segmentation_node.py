@@ -1,0 +1,201 @@
+"""segmentation_node over real DDS (localhost only): replay, overload, robustness, bad parameters."""
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+from ros_helpers import Peer, node_process, unique_domain, wait_for  # noqa: E402
+
+from ganav_core.bags.io import read_messages  # noqa: E402
+from ganav_core.checkpoint import save_checkpoint  # noqa: E402
+from ganav_core.groups.grouping import load_grouping  # noqa: E402
+from ganav_core.inference import Segmenter  # noqa: E402
+from ganav_core.model import build_model  # noqa: E402
+from ganav_ros.conversions import compressed_to_rgb, image_to_mask  # noqa: E402
+
+SAMPLE_BAG = Path(__file__).resolve().parents[1] / "bags" / "sample_trail"
+
+
+@pytest.fixture(scope="module")
+def checkpoint(tmp_path_factory):
+    """Random weights: these tests check plumbing, not accuracy (test_segmentation_accuracy does that)."""
+    path = tmp_path_factory.mktemp("ck") / "r32.pt"
+    save_checkpoint(path, build_model(variant="ganav-r32", aux_heads=False),
+                    {"grouping": load_grouping("rugd_6").to_metadata(), "input_size": [120, 160], "variant": "ganav-r32"})
+    return path
+
+
+def _started(proc, timeout=60.0):
+    lines = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if "segmenting" in line:
+            return True
+    raise AssertionError("node did not start:\n" + "".join(lines))
+
+
+def test_replayed_bag_gives_one_mask_per_frame_equal_to_the_segmenter(checkpoint, tmp_path, monkeypatch):
+    domain = unique_domain()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    from ganav_ros.replay import replay
+
+    params = {"checkpoint": str(checkpoint), "compressed": True, "backend": "onnxruntime", "threads": 1,
+              "input_size": [120, 160]}
+    params_file = Path(__file__).resolve().parents[1] / "params" / "segmentation.yaml"
+    with node_process("ganav_ros.segmentation_node", params, domain,
+                      ["--ros-args", "--params-file", str(params_file)]) as proc:
+        _started(proc)
+        report = replay(SAMPLE_BAG, rate=1.0, record=tmp_path / "rec", record_topics=["/ganav/groups"],
+                        progress=False, settle=1.5)
+    frames = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m
+              for _, _, _, m in read_messages(SAMPLE_BAG, ["/camera/image_raw/compressed"])}
+    masks = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m
+             for _, _, _, m in read_messages(tmp_path / "rec", ["/ganav/groups"])}
+    assert report.published["/camera/image_raw/compressed"] == len(frames) == 30
+    assert sorted(masks) == sorted(frames)  # one mask per frame, with the frame's stamp
+    segmenter = Segmenter(checkpoint, backend="onnxruntime", threads=1)
+    for stamp, frame in frames.items():
+        rgb = compressed_to_rgb(frame)
+        mask = image_to_mask(masks[stamp])
+        assert mask.shape == rgb.shape[:2]
+        assert np.array_equal(mask, segmenter(rgb))
+
+
+def _image(array, stamp_ns, encoding="rgb8"):
+    from sensor_msgs.msg import Image
+
+    msg = Image()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 10**9)
+    msg.header.frame_id = "camera_optical"
+    msg.height, msg.width = array.shape[:2]
+    msg.encoding = encoding
+    msg.step = array.strides[0]
+    msg.data = array.tobytes()
+    return msg
+
+
+class _Listener:
+    def __init__(self, peer):
+        from diagnostic_msgs.msg import DiagnosticArray
+        from sensor_msgs.msg import Image
+
+        self.masks, self.diagnostics = [], []
+        peer.node.create_subscription(Image, "/ganav/groups", self._mask, 50)
+        peer.node.create_subscription(DiagnosticArray, "/diagnostics", self.diagnostics.append, 50)
+
+    def _mask(self, msg):
+        self.masks.append((msg, time.monotonic()))
+
+    def last_values(self):
+        from ganav_ros.diagnostics import diagnostics_values
+
+        segs = [d for d in self.diagnostics if d.status and d.status[0].name == "ganav/segmentation_node"]
+        return diagnostics_values(segs[-1]) if segs else {}
+
+
+def test_overload_keeps_the_newest_frame_and_counts_drops(checkpoint):
+    domain = unique_domain()
+    rng = np.random.default_rng(0)
+    frame = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    params = {"checkpoint": str(checkpoint), "backend": "torch", "threads": 1, "input_size": [240, 320],
+              "diagnostics_rate": 5.0}
+    with node_process("ganav_ros.segmentation_node", params, domain) as proc, Peer(domain) as peer:
+        _started(proc)
+        from sensor_msgs.msg import Image
+
+        listener = _Listener(peer)
+        pub = peer.node.create_publisher(Image, "/camera/image_raw", 10)
+        assert wait_for(lambda: pub.get_subscription_count() > 0, 10)
+        time.sleep(1.0)  # let discovery settle on the node's side too
+        sent = 0
+        start = time.monotonic()
+        while time.monotonic() - start < 4.0:  # 30 Hz
+            pub.publish(_image(frame, peer.node.get_clock().now().nanoseconds))
+            sent += 1
+            time.sleep(max(0.0, start + sent / 30.0 - time.monotonic()))
+        # A loss at the very end cannot show as a sequence gap: allow one.
+        seen = lambda v: int(v.get("received", 0)) + int(v.get("lost", 0))  # noqa: E731
+        ok = wait_for(lambda: sent - seen(listener.last_values()) in (0, 1), 5)
+        assert ok, (sent, listener.last_values())
+        time.sleep(0.5)
+        values = listener.last_values()
+    received, processed, dropped = int(values["received"]), int(values["processed"]), int(values["dropped"])
+    assert processed == len(listener.masks)
+    assert processed < sent  # the node cannot keep up with 30 Hz here...
+    # ...and every frame it did not segment is counted: replaced while waiting, or lost before arrival.
+    assert received - processed - dropped in (0, 1) and sent - received - int(values["lost"]) in (0, 1)
+    inference = float(values["inference.median_ms"])
+    assert float(values["end_to_end.median_ms"]) < 2.5 * inference + 20.0  # no queue builds up
+
+
+def test_bad_frames_are_counted_and_valid_ones_still_segmented(checkpoint):
+    domain = unique_domain()
+    params = {"checkpoint": str(checkpoint), "backend": "torch", "threads": 1, "diagnostics_rate": 5.0}
+    good = np.random.default_rng(1).integers(0, 256, (60, 80, 3), dtype=np.uint8)
+    padded = np.zeros((60, 80 * 3 + 16), np.uint8)
+    padded[:, :240] = good.reshape(60, 240)
+    with node_process("ganav_ros.segmentation_node", params, domain) as proc, Peer(domain) as peer:
+        _started(proc)
+        from sensor_msgs.msg import Image
+
+        listener = _Listener(peer)
+        pub = peer.node.create_publisher(Image, "/camera/image_raw", 10)
+        assert wait_for(lambda: pub.get_subscription_count() > 0, 10)
+        now = lambda: peer.node.get_clock().now().nanoseconds  # noqa: E731
+        wrong_encoding = _image(good, now(), "yuv422")
+        zero = _image(good, now())
+        zero.height = 0
+        short_step = _image(good, now())
+        short_step.step = 100
+        truncated = _image(good, now())
+        truncated.data = truncated.data[:1000]
+        row_padded = _image(good, now())
+        row_padded.step, row_padded.data = padded.shape[1], padded.tobytes()
+        stream = [_image(good, now()), wrong_encoding, zero, row_padded, short_step, truncated,
+                  _image(cv2.cvtColor(good, cv2.COLOR_RGB2BGR), now(), "bgr8")]
+        for msg in stream:
+            pub.publish(msg)
+            time.sleep(0.4)  # slower than the node: no frame is dropped for load
+        assert wait_for(lambda: int(listener.last_values().get("bad_messages", -1)) == 4, 5)
+        assert proc.poll() is None  # still running
+        values = listener.last_values()
+    assert len(listener.masks) == 3 and int(values["dropped"]) == 0
+    assert {k: int(v) for k, v in values.items() if k.startswith("bad.")} == {
+        "bad.encoding": 1, "bad.size": 1, "bad.step": 1, "bad.truncated": 1}
+    masks = [image_to_mask(m) for m, _ in listener.masks]
+    assert np.array_equal(masks[0], masks[1]) and np.array_equal(masks[0], masks[2])  # padding, bgr8 honoured
+
+
+def test_bad_parameters_stop_the_node_with_one_line():
+    domain = unique_domain()
+    with node_process("ganav_ros.segmentation_node", {"backend": "tensorrt"}, domain) as proc:
+        out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2
+    assert out.strip().splitlines()[-1] == ("segmentation_node: error: segmentation_node.backend: 'tensorrt' is not "
+                                            "allowed; use one of 'torch', 'onnxruntime'")
+    with node_process("ganav_ros.segmentation_node", {"treads": 2}, domain) as proc:
+        out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and "unknown parameter 'treads'" in out.strip().splitlines()[-1]
+
+
+def test_the_parameter_file_loads_and_matches_the_defaults():
+    from ganav_ros.segmentation_node import SegmentationNodeConfig
+
+    path = Path(__file__).resolve().parents[1] / "params" / "segmentation.yaml"
+    import yaml
+
+    doc = yaml.safe_load(path.read_text())["segmentation_node"]["ros__parameters"]
+    doc = {k: (None if v in ("", []) else v) for k, v in doc.items()}  # ROS has no null: "" / [] mean default
+    from ganav_core.config import load_config
+
+    cfg = load_config(SegmentationNodeConfig, doc, where="segmentation_node")
+    assert cfg.backend == "onnxruntime" and cfg.input_size == (240, 320)
+    assert set(doc) == set(SegmentationNodeConfig.__dataclass_fields__)
