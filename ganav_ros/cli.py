@@ -24,6 +24,12 @@ def _replay(args) -> int:
     return 0
 
 
+def _launch(args) -> int:
+    from .launcher import launch
+
+    return launch(args.robot, args.sim, args.seed, args.params)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ganav-ros", description="GA-Nav ROS 2 tools")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -40,6 +46,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clock", action="store_true", help="publish the bag time on /clock (for use_sim_time)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_replay)
+    p = sub.add_parser("launch", help="start the stack, one process per node (Ctrl-C stops it)")
+    p.add_argument("--robot", default="jackal", help="robot profile: jackal or husky (params/robots/)")
+    p.add_argument("--sim", metavar="SCENARIO", choices=["walkway", "trail", "dirt_road", "off_road"],
+                   help="also run sim_node on this synthetic world, everything on simulated time")
+    p.add_argument("--seed", type=int, default=1, help="world seed for --sim (default 1)")
+    p.add_argument("--params", nargs="+", default=[], metavar="FILE", help="extra ROS parameter files for every node")
+    p.set_defaults(func=_launch)
     return parser
 
 

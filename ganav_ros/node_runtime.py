@@ -14,7 +14,11 @@ def run_node(name: str, factory, args=None) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-    rclpy.init(args=args if args is not None else sys.argv)
+    try:
+        rclpy.init(args=args if args is not None else sys.argv)
+    except Exception as exc:  # unparsable --ros-args: one line, not a traceback
+        print(f"{name}: error: bad command line ({str(exc).splitlines()[0][:200]})", file=sys.stderr)
+        return 2
     node = None
     try:
         try:

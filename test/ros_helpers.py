@@ -34,6 +34,8 @@ def node_process(module: str, params: dict, domain: int, args: list[str] | None 
             value = str(value).lower()
         elif isinstance(value, (list, tuple)):
             value = "[" + ",".join(str(v) for v in value) + "]"
+        elif value == "":
+            value = "''"  # a YAML empty string; `name:=` alone does not parse
         cmd += ["-p", f"{key}:={value}"]
     proc = subprocess.Popen(cmd, env=ros_env(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:

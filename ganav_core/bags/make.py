@@ -26,12 +26,12 @@ from ..sim.expert import PathFollower, expert_route, path_length
 from ..sim.lidar import LIDAR_FRAME
 from ..sim.robot import OdometryNoise
 from ..sim.scenarios import SCENARIOS, make_world
+from ..sim.schedule import SensorSchedule
 from ..sim.session import SimSession
 from . import messages as m
 from .io import GANAV_KEY, BagWriter, bag_origin
 
 BAG_START_NS = 1_700_000_000 * 1_000_000_000
-PHYSICS_RATE_HZ = 50
 MAX_DURATION_S = 3600.0
 
 TOPIC_IMAGE = "/camera/image_raw"
@@ -127,11 +127,9 @@ def make_bag(out: str | Path, config: MakeBagConfig, progress=None) -> BagReport
     route = expert_route(world, profile)
     follower = PathFollower(route, profile)
     report = BagReport(path=out, route_length_m=path_length(route), image_size=(camera.width, camera.height))
-    ticks = int(round(config.duration * PHYSICS_RATE_HZ))
-    camera_every = max(1, int(round(PHYSICS_RATE_HZ / camera.rate_hz)))
-    lidar_every = max(1, int(round(PHYSICS_RATE_HZ / profile.lidar.rate_hz)))
-    lidar_phase = min(lidar_every - 1, 2)
-    dt = 1.0 / PHYSICS_RATE_HZ
+    schedule = SensorSchedule.for_robot(profile, camera)
+    ticks = int(round(config.duration * schedule.physics_rate))
+    dt = schedule.dt
     goal = world.goal
     goal_z = float(world.height_at(goal.x, goal.y))
     custom = {GANAV_KEY: json.dumps(asdict(config), sort_keys=True)}
@@ -139,11 +137,11 @@ def make_bag(out: str | Path, config: MakeBagConfig, progress=None) -> BagReport
     done = False
     with BagWriter(out, custom_data=custom) as bag:
         for tick in range(ticks):
-            stamp = BAG_START_NS + tick * (1_000_000_000 // PHYSICS_RATE_HZ)
-            if tick % PHYSICS_RATE_HZ == 0:
+            stamp = BAG_START_NS + tick * schedule.tick_ns
+            if schedule.goal_due(tick):
                 bag.write(TOPIC_GOAL, m.POSE_STAMPED, m.pose_stamped_msg(goal.x, goal.y, goal_z, goal.yaw, stamp), stamp)
             bag.write(TOPIC_ODOM, m.ODOMETRY, m.odometry_msg(session.odometry(), stamp), stamp)
-            if tick % camera_every == 0:
+            if schedule.camera_due(tick):
                 rgb, classes = session.camera_frame()
                 if config.compressed:
                     msg = m.compressed_image_msg(rgb, stamp, CAMERA_FRAME, config.jpeg_quality)
@@ -154,7 +152,7 @@ def make_bag(out: str | Path, config: MakeBagConfig, progress=None) -> BagReport
                 groups = session.camera_groups(classes)
                 bag.write(TOPIC_GROUPS_GT, m.IMAGE, m.image_msg(groups, stamp, CAMERA_FRAME, "mono8"), stamp)
                 bag.write(TOPIC_CLASSES_GT, m.IMAGE, m.image_msg(classes, stamp, CAMERA_FRAME, "mono8"), stamp)
-            if tick % lidar_every == lidar_phase:
+            if schedule.lidar_due(tick):
                 points = session.lidar_scan()
                 report.points_per_scan.append(len(points))
                 bag.write(TOPIC_POINTS, m.POINT_CLOUD2, m.pointcloud_msg(points, stamp, LIDAR_FRAME), stamp)
@@ -165,8 +163,8 @@ def make_bag(out: str | Path, config: MakeBagConfig, progress=None) -> BagReport
                 v = w = 0.0
             session.step(v, w, dt)
             report.distance_m += math.hypot(session.robot.x - x0, session.robot.y - y0)
-            if progress is not None and tick % PHYSICS_RATE_HZ == 0:
-                progress(tick / PHYSICS_RATE_HZ)
+            if progress is not None and schedule.goal_due(tick):
+                progress(tick * schedule.dt)
         report.counts = dict(bag.counts)
     report.events = [f"{e.time:.2f}s {e.kind} {e.detail}".strip() for e in session.robot.events]
     report.reached_goal = done
