@@ -1,0 +1,80 @@
+"""Planner configuration: the `planner:` section of a robot file (`search:` and `controller:`).
+
+    planner = load_planner_config("jackal")      # params/robots/jackal.yaml, section planner
+    planner.controller.cruise_speed              # 0.65 for the Jackal
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from ..robots import load_robot_section
+
+_NON_NEGATIVE = {"min": 0.0}
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """Least-cost path search over the costmap (TERP's minimum-cost path)."""
+
+    # Step cost between 8-neighbours a, b: |a - b| * (1 + cost_weight * (cost_a + cost_b) / 200).
+    cost_weight: float = field(default=5.0, metadata={"min": 0.0, "max": 1000.0})
+    # Cells at or above this cost are lethal (TERP makes >= 80 prohibitive; Nav2's lethal is 100).
+    lethal_cost: int = field(default=100, metadata={"min": 1, "max": 100})
+    # Cost given to unknown (-1) cells; at or above lethal_cost makes unknown lethal.
+    unknown_cost: int = field(default=20, metadata={"min": 0, "max": 100})
+    # Lethal cells grow by the footprint's circumscribed radius (or this radius, when set) plus the margin.
+    inflation_radius: float | None = field(default=None, metadata={"min": 0.0, "max": 10.0})
+    inflation_margin: float = field(default=0.05, metadata={"min": 0.0, "max": 5.0})
+    # Soft ramp beyond the inflated cells: cost ramp_cost at the edge, falling linearly to 0 over ramp_distance.
+    ramp_distance: float = field(default=0.6, metadata={"min": 0.0, "max": 10.0})
+    ramp_cost: int = field(default=40, metadata={"min": 0, "max": 99})
+    # A goal in a lethal or inflated cell moves to the nearest free reachable cell within this radius.
+    goal_snap_radius: float = field(default=1.0, metadata=_NON_NEGATIVE)
+    # A robot inside inflated cells starts its path from the nearest free cell within this radius.
+    start_escape_radius: float = field(default=1.0, metadata=_NON_NEGATIVE)
+    # Path smoothing: Laplacian passes that never move a point or segment into lethal or inflated cells.
+    smoothing_iterations: int = field(default=30, metadata={"min": 0, "max": 1000})
+    smoothing_weight: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
+    path_spacing: float = field(default=0.05, metadata={"min": 0.01, "max": 1.0})  # m between path points
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Dynamic window approach (TERP's controller): sample (v, w), roll out, score, pick the best."""
+
+    cruise_speed: float = field(default=0.5, metadata={"min": 0.01, "max": 10.0})  # m/s, capped by the robot
+    max_turn_rate: float = field(default=1.0, metadata={"min": 0.01, "max": 20.0})  # rad/s, capped by the robot
+    # The window: velocities reachable within dt under the robot's accelerations (TERP: dt 0.5 s).
+    dt: float = field(default=0.5, metadata={"min": 0.01, "max": 5.0})
+    horizon: float = field(default=1.5, metadata={"min": 0.1, "max": 10.0})  # s rolled out (TERP: 1.5 s)
+    rollout_step: float = field(default=0.1, metadata={"min": 0.01, "max": 1.0})  # s between rollout poses
+    # Time between commands: a command moves the velocity at most acceleration x control_period.
+    control_period: float = field(default=0.1, metadata={"min": 0.005, "max": 2.0})
+    linear_samples: int = field(default=9, metadata={"min": 2, "max": 101})
+    angular_samples: int = field(default=21, metadata={"min": 3, "max": 201})
+    goal_tolerance: float = field(default=0.3, metadata={"min": 0.01, "max": 10.0})  # m: stop inside it
+    lookahead: float = field(default=1.0, metadata={"min": 0.05, "max": 20.0})  # m along the path (heading)
+    # Rotate in place above this heading error (rad) until it falls below half of it.
+    rotate_in_place_above: float = field(default=1.0, metadata={"min": 0.05, "max": 3.2})
+    # Score = progress - path_distance - terrain_cost + clearance + speed - heading, each term weighted.
+    progress_weight: float = field(default=3.0, metadata=_NON_NEGATIVE)  # metres along the path / best possible
+    path_distance_weight: float = field(default=2.0, metadata=_NON_NEGATIVE)  # per metre off the path at the end
+    heading_weight: float = field(default=0.5, metadata=_NON_NEGATIVE)  # per rad off the path direction at the end
+    terrain_cost_weight: float = field(default=1.0, metadata=_NON_NEGATIVE)  # mean cost under the rollout / 100
+    clearance_weight: float = field(default=0.3, metadata=_NON_NEGATIVE)  # min clearance / clearance_cap
+    clearance_cap: float = field(default=1.0, metadata={"min": 0.01})  # m: clearance beyond this scores the same
+    speed_weight: float = field(default=0.5, metadata=_NON_NEGATIVE)  # v / cruise speed
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """The `planner:` section of a robot file."""
+
+    search: SearchConfig = field(default_factory=SearchConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+
+
+def load_planner_config(robot: str | Path) -> PlannerConfig:
+    """The planner section of a robot (name or file); defaults where the file has none."""
+    return load_robot_section(robot, PlannerConfig, "planner")

@@ -1,0 +1,145 @@
+"""The planner's decisions, without ROS: inputs with their arrival times in, a velocity command out.
+
+    nav = Navigator(load_robot("jackal"), load_planner_config("jackal"), input_timeout=0.5)
+    nav.set_costmap(grid, now); nav.set_odometry(x, y, yaw, v, w, now); nav.set_goal(gx, gy, now)
+    plan = nav.replan(now)          # None while it cannot plan (no goal, stale inputs, goal reached)
+    cmd = nav.control(now)          # NavCommand(v, w, state, detail): zero unless `state` is moving
+
+Zero velocity whenever the costmap or the odometry is older than the timeout (or missing), when no
+path exists, and once the goal is reached (until a new goal arrives). Times are seconds on whatever
+clock the caller uses (the node uses the ROS clock, so simulated time works).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+from ..grid import CostGrid
+from ..robots import RobotProfile
+from .config import PlannerConfig
+from .costs import PlanningGrid, prepare_grid
+from .dwa import BLOCKED, DRIVING, GOAL_REACHED, ROTATING, DwaController
+from .search import Plan, plan_path
+
+WAITING = "waiting_for_goal"
+NO_COSTMAP = "no_costmap"
+NO_ODOMETRY = "no_odometry"
+STALE_COSTMAP = "stale_costmap"
+STALE_ODOMETRY = "stale_odometry"
+NO_PATH = "no_path"
+MOVING = (DRIVING, ROTATING)
+STATES = (WAITING, NO_COSTMAP, NO_ODOMETRY, STALE_COSTMAP, STALE_ODOMETRY, NO_PATH, GOAL_REACHED, BLOCKED,
+          DRIVING, ROTATING)
+
+# A goal within this distance of the current one is the same goal re-sent (bags repeat it at 1 Hz).
+SAME_GOAL = 1e-3
+
+
+@dataclass(frozen=True)
+class NavCommand:
+    v: float
+    w: float
+    state: str
+    detail: str = ""
+
+    @property
+    def moving(self) -> bool:
+        return self.state in MOVING
+
+
+class Navigator:
+    """Holds the newest costmap, odometry, goal and plan; `replan` and `control` are called by timers."""
+
+    def __init__(self, profile: RobotProfile, config: PlannerConfig, input_timeout: float = 0.5) -> None:
+        self.profile = profile
+        self.config = config
+        self.input_timeout = float(input_timeout)
+        self.controller = DwaController(config.controller, profile)
+        self.costmap: CostGrid | None = None
+        self.costmap_time: float | None = None
+        self._pgrid: PlanningGrid | None = None
+        self.pose: tuple[float, float, float] | None = None
+        self.velocity = (0.0, 0.0)
+        self.odometry_time: float | None = None
+        self.goal: tuple[float, float] | None = None
+        self.goal_reached = False
+        self.plan: Plan | None = None
+        self.plan_time: float | None = None
+        self.last_replan_s = 0.0  # seconds the last replan took (wall clock)
+
+    # -- inputs ---------------------------------------------------------------------------------
+    def set_costmap(self, grid: CostGrid, now: float) -> None:
+        self.costmap, self.costmap_time, self._pgrid = grid, float(now), None
+
+    def set_odometry(self, x: float, y: float, yaw: float, v: float, w: float, now: float) -> None:
+        self.pose, self.velocity, self.odometry_time = (float(x), float(y), float(yaw)), (float(v), float(w)), float(now)
+
+    def set_goal(self, x: float, y: float, now: float) -> bool:
+        """True for a new goal (which clears 'goal reached' and the old plan); a re-sent goal changes nothing."""
+        if self.goal is not None and math.hypot(x - self.goal[0], y - self.goal[1]) < SAME_GOAL:
+            return False
+        self.goal, self.goal_reached, self.plan, self.plan_time = (float(x), float(y)), False, None, None
+        self.controller.reset()
+        return True
+
+    # -- state ----------------------------------------------------------------------------------
+    def planning_grid(self) -> PlanningGrid | None:
+        if self._pgrid is None and self.costmap is not None:
+            self._pgrid = prepare_grid(self.costmap, self.config.search, self.profile)
+        return self._pgrid
+
+    def input_problem(self, now: float) -> tuple[str, str] | None:
+        """(state, detail) when the costmap or odometry is missing or older than the timeout."""
+        if self.costmap_time is None:
+            return NO_COSTMAP, "no costmap received"
+        if self.odometry_time is None:
+            return NO_ODOMETRY, "no odometry received"
+        costmap_age, odometry_age = now - self.costmap_time, now - self.odometry_time
+        if costmap_age > self.input_timeout:
+            return STALE_COSTMAP, f"costmap is {costmap_age:.2f} s old (timeout {self.input_timeout} s)"
+        if odometry_age > self.input_timeout:
+            return STALE_ODOMETRY, f"odometry is {odometry_age:.2f} s old (timeout {self.input_timeout} s)"
+        return None
+
+    def goal_distance(self) -> float | None:
+        if self.goal is None or self.pose is None:
+            return None
+        return math.hypot(self.goal[0] - self.pose[0], self.goal[1] - self.pose[1])
+
+    # -- timers ---------------------------------------------------------------------------------
+    def replan(self, now: float) -> Plan | None:
+        """A new plan from the robot to the goal, or None when it cannot plan now."""
+        if self.goal is None or self.goal_reached or self.input_problem(now) is not None:
+            return None
+        start = time.perf_counter()
+        pgrid = self.planning_grid()
+        plan = plan_path(pgrid, self.pose[:2], self.goal, self.config.search)
+        self.last_replan_s = time.perf_counter() - start
+        self.plan, self.plan_time = plan, float(now)
+        return plan
+
+    def control(self, now: float) -> NavCommand:
+        if self.goal is None:
+            return NavCommand(0.0, 0.0, WAITING, "no goal")
+        problem = self.input_problem(now)
+        if problem is not None:
+            return NavCommand(0.0, 0.0, *problem)
+        if not self.goal_reached and self.goal_distance() < self.config.controller.goal_tolerance:
+            self.goal_reached = True
+        if self.goal_reached:
+            return NavCommand(0.0, 0.0, GOAL_REACHED, f"within {self.config.controller.goal_tolerance} m of the goal")
+        if self.plan is None:
+            self.replan(now)
+        if not self.plan.ok:
+            return NavCommand(0.0, 0.0, NO_PATH, self.plan.detail or self.plan.status)
+        # A goal (or its snapped stand-in) is driven to and stopped at; a boundary target stands in
+        # for a goal beyond the window (or cut off inside it) and moves on with the next replan.
+        final = self.plan.final
+        cmd = self.controller.command(self.planning_grid(), self.pose, self.velocity, self.plan.path,
+                                      self.plan.target, goal_is_final=final)
+        if cmd.status == GOAL_REACHED:  # the goal was blocked: this is as close as the robot gets
+            self.goal_reached = True
+            return NavCommand(0.0, 0.0, GOAL_REACHED, "at the nearest free cell to the blocked goal")
+        detail = f"{cmd.valid_samples}/{cmd.samples} rollouts safe" if cmd.samples else ""
+        return NavCommand(cmd.v, cmd.w, cmd.status, detail)

@@ -1,0 +1,177 @@
+"""Least-cost path search on a prepared costmap, with TERP's goal handling.
+
+Graph: 8-connected cells; the step between neighbours a and b costs
+    |a - b| * (traversal_a + traversal_b) / 2,   traversal = 1 + cost_weight * cost / 100,
+i.e. step length x (1 + w x cost / 100) with the mean cost of the two cells (the trapezoid rule,
+so a path's cost does not depend on its direction). Blocked cells (lethal, or inflated) are
+impassable. The search is skimage's MCP_Geometric, which implements exactly this cost.
+
+A goal outside the window becomes the reachable boundary cell in the goal's direction; so does a
+goal in the window cut off from the robot inside it, when its side reaches the window's edge (it
+may connect beyond); a goal walled off within the window is no path. A goal in a blocked cell
+becomes the nearest free reachable cell within a tolerance; a robot inside inflated cells starts
+from the nearest free cell. No path is a result (`Plan.status`), not an exception.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+from skimage.graph import MCP_Geometric
+
+from .config import SearchConfig
+from .costs import PlanningGrid
+from .smoothing import smooth_path
+
+OK = "ok"
+NO_PATH = "no_path"
+GOAL_BLOCKED = "goal_blocked"
+START_OUTSIDE = "start_outside"
+START_BLOCKED = "start_blocked"
+
+
+@dataclass
+class Plan:
+    """A search result; `path` is empty unless `status == "ok"`."""
+
+    status: str
+    path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) smoothed world points, from the robot
+    cells: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))  # least-cost (row, col) path
+    cost: float = math.inf  # cost of `cells` under the step cost above
+    target: tuple[float, float] | None = None  # where the search went: the goal, or its replacement
+    goal_in_window: bool = False
+    goal_moved: bool = False  # snapped out of a blocked cell or replaced by a boundary cell
+    final: bool = False  # the target is the goal (or its snapped stand-in): stop there; else a boundary cell
+    detail: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return self.status == OK
+
+    @property
+    def length(self) -> float:
+        return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum()) if len(self.path) > 1 else 0.0
+
+
+def least_cost_cells(traversal: np.ndarray, resolution: float, start: tuple[int, int],
+                     goal: tuple[int, int]) -> tuple[np.ndarray, float]:
+    """((M, 2) cells from start to goal, cost) of the least-cost path; (empty, inf) when unreachable."""
+    if not (np.isfinite(traversal[start]) and np.isfinite(traversal[goal])):
+        return np.zeros((0, 2), np.int64), math.inf
+    if start == goal:
+        return np.asarray([start], np.int64), 0.0
+    mcp = MCP_Geometric(traversal, fully_connected=True, sampling=(resolution, resolution))
+    cumulative, _ = mcp.find_costs([start], [goal], find_all_ends=True)
+    cost = float(cumulative[goal])
+    if not math.isfinite(cost):
+        return np.zeros((0, 2), np.int64), math.inf
+    return np.asarray(mcp.traceback(goal), np.int64), cost
+
+
+def component_labels(free: np.ndarray) -> np.ndarray:
+    """Connected regions of free cells in the search's graph (8-connected); blocked cells are 0."""
+    return cv2.connectedComponents(free.astype(np.uint8), connectivity=8)[1]
+
+
+def nearest_cell(candidates: np.ndarray, cell: tuple[int, int], radius_cells: float) -> tuple[int, int] | None:
+    """The candidate cell nearest to `cell` within `radius_cells` (searched in a window around it)."""
+    k = int(math.ceil(radius_cells))
+    r0, c0 = max(cell[0] - k, 0), max(cell[1] - k, 0)
+    window = candidates[r0 : cell[0] + k + 1, c0 : cell[1] + k + 1]
+    rows, cols = np.nonzero(window)
+    if rows.size == 0:
+        return None
+    d2 = (rows + r0 - cell[0]) ** 2 + (cols + c0 - cell[1]) ** 2
+    best = int(np.argmin(d2))
+    if d2[best] > radius_cells * radius_cells + 1e-9:
+        return None
+    return int(rows[best] + r0), int(cols[best] + c0)
+
+
+def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, reachable: np.ndarray) -> tuple[int, int] | None:
+    """The reachable border cell where the ray robot -> goal leaves the window, else the reachable
+    border cell whose bearing from the robot is closest to the goal's (TERP's goal beyond the map)."""
+    grid = pgrid.grid
+    rows, cols = grid.shape
+    res = grid.resolution
+    sx, sy = float(start_xy[0]), float(start_xy[1])
+    dx, dy = float(goal_xy[0]) - sx, float(goal_xy[1]) - sy
+    # Ray against the rectangle of border-cell centres.
+    lo_x, hi_x = grid.origin_x + 0.5 * res, grid.origin_x + (cols - 0.5) * res
+    lo_y, hi_y = grid.origin_y + 0.5 * res, grid.origin_y + (rows - 0.5) * res
+    t = math.inf
+    if dx > 1e-12:
+        t = min(t, (hi_x - sx) / dx)
+    elif dx < -1e-12:
+        t = min(t, (lo_x - sx) / dx)
+    if dy > 1e-12:
+        t = min(t, (hi_y - sy) / dy)
+    elif dy < -1e-12:
+        t = min(t, (lo_y - sy) / dy)
+    border = np.zeros(grid.shape, bool)
+    border[[0, -1], :] = True
+    border[:, [0, -1]] = True
+    border &= reachable
+    if math.isfinite(t):
+        row, col = grid.world_to_cell(sx + max(t, 0.0) * dx, sy + max(t, 0.0) * dy)
+        exit_cell = (int(np.clip(row, 0, rows - 1)), int(np.clip(col, 0, cols - 1)))
+        if border[exit_cell]:
+            return exit_cell
+    rr, cc = np.nonzero(border)
+    if rr.size == 0:
+        return None
+    bx, by = grid.cell_to_world(rr, cc)
+    off = np.arctan2(by - sy, bx - sx) - math.atan2(dy, dx)
+    best = int(np.argmin(np.abs(np.arctan2(np.sin(off), np.cos(off)))))
+    return int(rr[best]), int(cc[best])
+
+
+def plan_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) -> Plan:
+    """The least-cost path from the robot's position to the goal (both world x, y in the grid frame)."""
+    grid = pgrid.grid
+    res = grid.resolution
+    free = ~pgrid.blocked
+    row, col = grid.world_to_cell(start_xy[0], start_xy[1])
+    if not grid.inside(row, col):
+        return Plan(START_OUTSIDE, detail="the robot is outside the costmap")
+    start = (int(row), int(col))
+    escaped = not free[start]
+    if escaped:
+        start = nearest_cell(free, start, config.start_escape_radius / res)
+        if start is None:
+            return Plan(START_BLOCKED, detail=f"no free cell within {config.start_escape_radius} m of the robot")
+    labels = component_labels(free)
+    reachable = labels == labels[start]
+    grow, gcol = grid.world_to_cell(goal_xy[0], goal_xy[1])
+    in_window = bool(grid.inside(grow, gcol))
+    goal, moved, final = (int(grow), int(gcol)), False, in_window
+    if in_window and not free[goal]:
+        goal = nearest_cell(reachable, goal, config.goal_snap_radius / res)
+        if goal is None:
+            return Plan(GOAL_BLOCKED, goal_in_window=True,
+                        detail=f"the goal is blocked and no reachable free cell lies within {config.goal_snap_radius} m")
+        moved = True
+    elif in_window and not reachable[goal]:
+        border = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
+        if labels[goal] not in border:
+            return Plan(NO_PATH, goal_in_window=True, detail="the goal is walled off from the robot")
+        final = False  # cut off inside the window, but its side may connect beyond it
+    if not final:
+        goal = boundary_cell(pgrid, start_xy, goal_xy, reachable)
+        moved = True
+        if goal is None:
+            return Plan(NO_PATH, goal_in_window=in_window, detail="no reachable boundary cell towards the goal")
+    cells, cost = least_cost_cells(pgrid.traversal, res, start, goal)
+    if not len(cells):  # cannot happen for a reachable goal; kept as a result, not an exception
+        return Plan(NO_PATH, goal_in_window=in_window, detail="the search found no path")
+    gx, gy = grid.cell_to_world(goal[0], goal[1])
+    target = (float(goal_xy[0]), float(goal_xy[1])) if not moved else (float(gx), float(gy))
+    cx, cy = grid.cell_to_world(cells[:, 0], cells[:, 1])
+    centres = np.stack([cx, cy], 1)
+    # The robot's own position replaces its cell's centre; an escape cell stays as the first waypoint.
+    head = [np.asarray(start_xy, float)[:2]] + ([centres[0]] if escaped else [])
+    points = np.vstack(head + [centres[1:-1], np.asarray([target], float)])
+    path = smooth_path(points, pgrid, config)
+    return Plan(OK, path, cells, cost, target, in_window, moved, final)

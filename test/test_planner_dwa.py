@@ -1,0 +1,181 @@
+"""The dynamic window controller: rollouts against the analytic arc, limits, rejection of rollouts
+through inflated cells, rotate in place, stop at the goal; the Navigator's zero-velocity states."""
+import math
+
+import numpy as np
+import pytest
+
+from ganav_core.grid import CostGrid
+from ganav_core.planner import ControllerConfig, DwaController, Navigator, PlannerConfig, SearchConfig, prepare_grid
+from ganav_core.planner.dwa import BLOCKED, DRIVING, GOAL_REACHED, ROTATING
+from ganav_core.planner.smoothing import blocked_at
+from ganav_core.robots import load_robot
+
+JACKAL = load_robot("jackal")
+HUSKY = load_robot("husky")
+
+
+def open_pgrid(data=None, res=0.1, origin=(-5.0, -5.0)):
+    data = np.zeros((100, 100), np.int8) if data is None else data
+    return prepare_grid(CostGrid(data, res, *origin), SearchConfig(), JACKAL)
+
+
+def straight_path(x0, y0, x1, y1, n=200):
+    return np.stack([np.linspace(x0, x1, n), np.linspace(y0, y1, n)], 1)
+
+
+def test_rollouts_follow_the_analytic_circular_arc():
+    ctrl = DwaController(ControllerConfig(horizon=1.5, rollout_step=0.1), JACKAL)
+    v, w, yaw0 = 0.6, 0.8, 0.3
+    roll = ctrl.rollout(1.0, 2.0, yaw0, v, w, np.asarray([v, 0.4]), np.asarray([w, 0.0]))
+    t = ctrl.times
+    radius = v / w
+    x = 1.0 + radius * (np.sin(yaw0 + w * t) - math.sin(yaw0))
+    y = 2.0 - radius * (np.cos(yaw0 + w * t) - math.cos(yaw0))
+    assert np.allclose(roll.x[0], x, atol=2e-3) and np.allclose(roll.y[0], y, atol=2e-3)
+    assert np.allclose(roll.yaw[0], yaw0 + w * t)
+    # The second sample decelerates from 0.6 to 0.4 m/s at the Jackal's 20 m/s^2 (within one step)
+    # and straightens; distance travelled is bounded by both speeds.
+    travelled = np.hypot(np.diff(roll.x[1]), np.diff(roll.y[1])).sum()
+    assert 0.4 * (t[-1] - t[0]) - 1e-6 <= travelled <= 0.6 * (t[-1] - t[0])
+
+
+def test_window_and_commands_respect_the_husky_accelerations():
+    cfg = ControllerConfig(cruise_speed=1.0, max_turn_rate=1.0, dt=0.5, control_period=0.1)
+    ctrl = DwaController(cfg, HUSKY)
+    vs, ws = ctrl.window(0.2, -0.1, None)
+    assert vs.min() == pytest.approx(0.0) and vs.max() == pytest.approx(0.7)  # 0.2 +- 1.0 m/s^2 x 0.5 s
+    assert ws.min() == pytest.approx(-0.6) and ws.max() == pytest.approx(0.4)
+    assert (ws == 0.0).any()
+    pgrid = open_pgrid()
+    cmd = ctrl.command(pgrid, (0.0, 0.0, 0.0), (0.2, 0.0), straight_path(0, 0, 4, 0), (4.0, 0.0))
+    assert cmd.status == DRIVING
+    assert cmd.v == pytest.approx(0.3)  # one control period of 1.0 m/s^2 on from 0.2 m/s
+    assert abs(cmd.w) <= 0.1 + 1e-9
+    # Speeds never exceed the cruise speed or the robot's limit.
+    jackal = DwaController(ControllerConfig(cruise_speed=5.0, max_turn_rate=9.0), JACKAL)
+    assert jackal.v_max == JACKAL.max_linear_velocity and jackal.w_max == JACKAL.max_angular_velocity
+
+
+def test_drives_along_a_straight_path_and_stops_inside_the_goal_tolerance():
+    ctrl = DwaController(ControllerConfig(cruise_speed=0.5, goal_tolerance=0.3), JACKAL)
+    pgrid = open_pgrid()
+    cmd = ctrl.command(pgrid, (0.0, 0.0, 0.0), (0.5, 0.0), straight_path(0, 0, 4, 0), (4.0, 0.0))
+    assert cmd.status == DRIVING and cmd.v == pytest.approx(0.5) and abs(cmd.w) < 0.05
+    cmd = ctrl.command(pgrid, (3.8, 0.05, 0.0), (0.5, 0.0), straight_path(0, 0, 4, 0), (4.0, 0.0))
+    assert cmd.status == GOAL_REACHED and (cmd.v, cmd.w) == (0.0, 0.0)
+    # A target standing in for a goal beyond the window is not a place to stop.
+    cmd = ctrl.command(pgrid, (3.8, 0.05, 0.0), (0.5, 0.0), straight_path(0, 0, 4, 0), (4.0, 0.0),
+                       goal_is_final=False)
+    assert cmd.status == DRIVING
+
+
+def test_rotates_in_place_towards_a_path_behind_with_hysteresis():
+    ctrl = DwaController(ControllerConfig(rotate_in_place_above=1.0, max_turn_rate=1.0), JACKAL)
+    pgrid = open_pgrid()
+    path = straight_path(0, 0, 0, 4)  # straight up (+y); the robot faces -x, so turning right (w < 0)
+    cmd = ctrl.command(pgrid, (0.0, 0.0, math.pi - 0.2), (0.0, 0.0), path, (0.0, 4.0))
+    assert cmd.status == ROTATING and cmd.v == 0.0 and cmd.w < 0
+    cmd = ctrl.command(pgrid, (0.0, 0.0, math.pi / 2 + 0.8), (0.0, -1.0), path, (0.0, 4.0))
+    assert cmd.status == ROTATING  # 0.8 rad: still above half the threshold
+    cmd = ctrl.command(pgrid, (0.0, 0.0, math.pi / 2 + 0.3), (0.0, -0.5), path, (0.0, 4.0))
+    assert cmd.status == DRIVING
+
+
+def test_rejects_rollouts_through_inflated_cells():
+    data = np.zeros((100, 100), np.int8)
+    data[:, 62] = 100  # a wall 1.25 m ahead of the robot, across the whole window
+    pgrid = open_pgrid(data)
+    ctrl = DwaController(ControllerConfig(cruise_speed=0.65, horizon=1.5), JACKAL)
+    path = straight_path(0, 0, 4, 0)  # a path through the wall (from a stale plan)
+    x = 0.0
+    cmd = None
+    for _ in range(60):  # drive on this wall-blind path with the costmap's rejections
+        cmd = ctrl.command(pgrid, (x, 0.0, 0.0), (cmd.v if cmd else 0.0, 0.0), path, (4.0, 0.0))
+        x += cmd.v * 0.1
+        assert not blocked_at(pgrid, np.asarray([[x, 0.0]]))[0]
+    assert cmd.v < 0.05
+    # Facing the wall at the inflation edge, only rollouts that do not move closer survive.
+    edge = -5.0 + 62.5 * 0.1 - pgrid.radius - 0.06
+    cmd = ctrl.command(pgrid, (edge, 0.0, 0.0), (0.0, 0.0), path, (4.0, 0.0))
+    assert cmd.status in (DRIVING, BLOCKED) and cmd.v < 0.2
+    # Boxed in (inside inflated cells): turning on the spot is all that gets no closer.
+    boxed = np.full((100, 100), 100, np.int8)
+    boxed[48:53, 48:53] = 0
+    cmd = ctrl.command(open_pgrid(boxed), (0.05, 0.05, 0.0), (0.0, 0.0), path, (4.0, 0.0))
+    assert cmd.v == 0.0
+    # A Husky at speed with a short window cannot stop before the wall: no rollout is safe.
+    husky = DwaController(ControllerConfig(cruise_speed=0.5, dt=0.1), HUSKY)
+    husky_grid = prepare_grid(CostGrid(data, 0.1, -5.0, -5.0), SearchConfig(), HUSKY)
+    near = -5.0 + 62.5 * 0.1 - husky_grid.radius - 0.3
+    cmd = husky.command(husky_grid, (near, 0.0, 0.0), (0.5, 0.0), path, (4.0, 0.0))
+    assert cmd.status == BLOCKED and (cmd.v, cmd.w) == (0.0, 0.0) and cmd.valid_samples == 0
+
+
+def test_a_robot_in_inflated_cells_may_back_off_but_not_approach():
+    data = np.zeros((100, 100), np.int8)
+    data[:, 55] = 100  # wall at x = 0.55; the robot at 0.25 m from it
+    pgrid = open_pgrid(data)
+    ctrl = DwaController(ControllerConfig(), JACKAL)
+    path = straight_path(0.25, 0.0, 0.25, -4.0)  # escape along the wall (-y): turn right first
+    x0 = 0.30
+    assert blocked_at(pgrid, np.asarray([[x0, 0.0]]))[0]
+    vs, ws = ctrl.window(0.0, 0.0, None)
+    roll = ctrl.rollout(x0, 0.0, -math.pi / 2 + 0.5, 0.0, 0.0, vs, ws)
+    cmd = ctrl.command(pgrid, (x0, 0.0, -math.pi / 2 + 0.5), (0.0, 0.0), path, (0.25, -4.0))
+    assert cmd.status == DRIVING and cmd.valid_samples < cmd.samples
+    best = int(np.argmin(np.hypot(vs - cmd.v, ws - cmd.w)))
+    assert roll.x[best].max() <= x0 + 1e-3  # never closer to the wall
+
+
+def navigator(timeout=0.5):
+    cfg = PlannerConfig(controller=ControllerConfig(cruise_speed=0.5, goal_tolerance=0.3))
+    return Navigator(JACKAL, cfg, input_timeout=timeout)
+
+
+def test_navigator_zero_velocity_states():
+    nav = navigator()
+    grid = CostGrid(np.zeros((100, 100), np.int8), 0.1, -5.0, -5.0)
+    assert nav.control(0.0).state == "waiting_for_goal"
+    nav.set_goal(3.0, 0.0, 0.0)
+    assert nav.control(0.0).state == "no_costmap"
+    nav.set_costmap(grid, 0.0)
+    assert nav.control(0.1).state == "no_odometry"
+    nav.set_odometry(0.0, 0.0, 0.0, 0.0, 0.0, 0.1)
+    assert nav.replan(0.2).ok
+    cmd = nav.control(0.2)
+    assert cmd.moving and cmd.v > 0
+    stale = nav.control(0.51)  # the costmap arrived at 0.0
+    assert stale.state == "stale_costmap" and (stale.v, stale.w) == (0.0, 0.0)
+    assert nav.replan(0.51) is None
+    nav.set_costmap(grid, 0.55)
+    assert nav.control(0.65).state == "stale_odometry"  # odometry from 0.1
+    nav.set_odometry(2.8, 0.0, 0.0, 0.5, 0.0, 0.6)
+    reached = nav.control(0.62)
+    assert reached.state == "goal_reached" and reached.v == 0.0
+    nav.set_odometry(2.0, 0.0, 0.0, 0.0, 0.0, 0.7)  # pushed away: stays done
+    assert nav.control(0.7).state == "goal_reached"
+    assert not nav.set_goal(3.0, 0.0, 0.7)  # the same goal re-sent changes nothing
+    assert nav.control(0.7).state == "goal_reached"
+    assert nav.set_goal(-3.0, 0.0, 0.7)
+    assert nav.replan(0.7).ok and nav.control(0.7).moving
+
+
+def test_navigator_reports_no_path_and_the_reached_snapped_goal():
+    data = np.zeros((100, 100), np.int8)
+    yy, xx = np.mgrid[:100, :100]
+    data[np.abs(np.hypot(yy - 50, xx - 80) - 10) < 1.5] = 100  # a moat around (3.05, 0.05)
+    nav = navigator()
+    nav.set_costmap(CostGrid(data, 0.1, -5.0, -5.0), 0.0)
+    nav.set_odometry(-3.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    nav.set_goal(3.05, 0.05, 0.0)
+    assert nav.replan(0.0).status == "no_path"
+    cmd = nav.control(0.0)
+    assert cmd.state == "no_path" and (cmd.v, cmd.w) == (0.0, 0.0)
+    rock = np.zeros((100, 100), np.int8)
+    rock[45:56, 75:86] = 100
+    nav.set_costmap(CostGrid(rock, 0.1, -5.0, -5.0), 0.1)
+    plan = nav.replan(0.1)
+    assert plan.ok and plan.goal_moved
+    nav.set_odometry(plan.target[0] - 0.1, plan.target[1], 0.0, 0.0, 0.0, 0.1)
+    assert nav.control(0.1).state == "goal_reached"

@@ -1,0 +1,263 @@
+"""Path search: the optimum against scipy's Dijkstra, inflation against brute force, goal handling,
+smoothing that never cuts through blocked cells."""
+import math
+
+import numpy as np
+import pytest
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from ganav_core.config import load_config
+from ganav_core.errors import ConfigError
+from ganav_core.grid import CostGrid
+from ganav_core.planner import (PlannerConfig, SearchConfig, least_cost_cells, load_planner_config, plan_path,
+                                prepare_grid)
+from ganav_core.planner.smoothing import blocked_at, resample
+from ganav_core.robots import load_robot
+
+JACKAL = load_robot("jackal")
+STEPS = ((0, 1), (1, 0), (1, 1), (1, -1))  # each undirected 8-neighbour edge once
+
+
+def scipy_optimum(traversal: np.ndarray, res: float, start, goal) -> float:
+    """Dijkstra on the same graph: edge a-b weighs |a - b| * (t_a + t_b) / 2, blocked (inf) cells absent."""
+    rows, cols = traversal.shape
+    index = np.arange(rows * cols).reshape(rows, cols)
+    a_idx, b_idx, weights = [], [], []
+    for dr, dc in STEPS:
+        r0, r1 = max(0, -dr), rows - max(0, dr)
+        c0, c1 = max(0, -dc), cols - max(0, dc)
+        ta = traversal[r0:r1, c0:c1]
+        tb = traversal[r0 + dr : r1 + dr, c0 + dc : c1 + dc]
+        ok = np.isfinite(ta) & np.isfinite(tb)
+        a_idx.append(index[r0:r1, c0:c1][ok])
+        b_idx.append(index[r0 + dr : r1 + dr, c0 + dc : c1 + dc][ok])
+        weights.append(math.hypot(dr, dc) * res * 0.5 * (ta[ok] + tb[ok]))
+    graph = coo_matrix((np.concatenate(weights), (np.concatenate(a_idx), np.concatenate(b_idx))),
+                       shape=(rows * cols, rows * cols)).tocsr()
+    dist = dijkstra(graph, directed=False, indices=index[start])
+    return float(dist[index[goal]])
+
+
+def random_grid(rng, rows, cols, res=0.1) -> CostGrid:
+    data = rng.integers(0, 100, (rows, cols)).astype(np.int8)
+    data[rng.random((rows, cols)) < 0.15] = -1
+    data[rng.random((rows, cols)) < 0.02] = 100
+    for _ in range(rng.integers(1, 4)):  # walls with gaps
+        r, c = rng.integers(0, rows), rng.integers(0, cols)
+        if rng.random() < 0.5:
+            data[r, max(c - 15, 0) : c + 15] = 100
+        else:
+            data[max(r - 15, 0) : r + 15, c] = 100
+    return CostGrid(data, res, float(rng.uniform(-5, 5)), float(rng.uniform(-5, 5)))
+
+
+def step_cost(traversal, res, cells) -> float:
+    d = np.diff(cells, axis=0)
+    assert np.all(np.abs(d).max(axis=1) == 1), "consecutive cells must be 8-neighbours"
+    t = traversal[cells[:, 0], cells[:, 1]]
+    return float((np.hypot(d[:, 0], d[:, 1]) * res * 0.5 * (t[:-1] + t[1:])).sum())
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_path_cost_equals_scipy_dijkstra_optimum(seed):
+    rng = np.random.default_rng(seed)
+    grid = random_grid(rng, int(rng.integers(25, 70)), int(rng.integers(25, 70)), res=float(rng.choice([0.05, 0.1, 0.2])))
+    config = SearchConfig(cost_weight=float(rng.uniform(0.5, 10.0)), unknown_cost=int(rng.integers(0, 90)),
+                          inflation_radius=float(rng.uniform(0.0, 0.3)))
+    pgrid = prepare_grid(grid, config, JACKAL)
+    free = np.argwhere(~pgrid.blocked)
+    checked = 0
+    for _ in range(6):
+        start, goal = (tuple(int(v) for v in free[rng.integers(len(free))]) for _ in range(2))
+        expected = scipy_optimum(pgrid.traversal, grid.resolution, start, goal)
+        cells, cost = least_cost_cells(pgrid.traversal, grid.resolution, start, goal)
+        sx, sy = grid.cell_to_world(*start)
+        gx, gy = grid.cell_to_world(*goal)
+        plan = plan_path(pgrid, (float(sx), float(sy)), (float(gx), float(gy)), config)
+        if not math.isfinite(expected):
+            assert not len(cells) and cost == math.inf
+            # Cut off inside the window: no path, or (when its side reaches the edge) a boundary target.
+            assert plan.status == "no_path" or (plan.ok and not plan.final and plan.goal_moved)
+            continue
+        checked += 1
+        assert cost == pytest.approx(expected, rel=1e-6)
+        assert plan.ok and plan.cost == pytest.approx(expected, rel=1e-6)
+        assert tuple(cells[0]) == start and tuple(cells[-1]) == goal
+        assert not pgrid.blocked[cells[:, 0], cells[:, 1]].any()
+        assert step_cost(pgrid.traversal, grid.resolution, cells) == pytest.approx(cost, rel=1e-9)
+    assert checked >= 1
+
+
+def test_inflation_matches_brute_force_distances_and_ramp():
+    rng = np.random.default_rng(5)
+    data = np.zeros((40, 50), np.int8)
+    data[rng.random(data.shape) < 0.01] = 100
+    data[10, 10:30] = 100
+    data[30, 5] = -1
+    grid = CostGrid(data, 0.1, 0.0, 0.0)
+    config = SearchConfig(inflation_margin=0.05, ramp_distance=0.5, ramp_cost=40, unknown_cost=30)
+    pgrid = prepare_grid(grid, config, JACKAL)
+    radius = JACKAL.circumscribed_radius + 0.05
+    assert pgrid.radius == pytest.approx(radius)
+    lethal = np.argwhere(data == 100)
+    cells = np.argwhere(np.ones(data.shape, bool))
+    dist = np.sqrt(((cells[:, None, :] - lethal[None, :, :]) ** 2).sum(-1)).min(1).reshape(data.shape) * 0.1
+    assert np.array_equal(pgrid.blocked, dist <= radius + 1e-9)
+    assert np.allclose(pgrid.clearance, dist, atol=1e-4)
+    ramp = 40 * np.clip(1 - (dist - radius) / 0.5, 0, 1)
+    base = np.where(data == -1, 30, data).astype(float)
+    free = ~pgrid.blocked
+    assert np.allclose(pgrid.cost[free], np.maximum(base, ramp)[free], atol=1e-3)
+    assert np.isinf(pgrid.traversal[pgrid.blocked]).all()
+    assert np.allclose(pgrid.traversal[free], 1 + config.cost_weight * pgrid.cost[free] / 100)
+
+
+def test_lethal_threshold_and_unknown_cost():
+    data = np.array([[0, 79, 80, -1, 0, 0, 0, 0]], np.int8).repeat(3, 0)
+    grid = CostGrid(data, 0.1, 0.0, 0.0)
+    terp = prepare_grid(grid, SearchConfig(lethal_cost=80, inflation_radius=0.0, inflation_margin=0.0,
+                                           ramp_cost=0, unknown_cost=50), JACKAL)
+    assert terp.lethal[0].tolist() == [False, False, True, False, False, False, False, False]
+    assert terp.cost[0, 3] == 50
+    unknown_lethal = prepare_grid(grid, SearchConfig(unknown_cost=100, inflation_radius=0.0, inflation_margin=0.0),
+                                  JACKAL)
+    assert unknown_lethal.lethal[0, 3] and not unknown_lethal.lethal[0, 2]
+
+
+def open_grid(rows=100, cols=100, res=0.1, origin=(-5.0, -5.0)) -> CostGrid:
+    return CostGrid(np.zeros((rows, cols), np.int8), res, *origin)
+
+
+def test_goal_beyond_the_window_becomes_the_boundary_cell_in_its_direction():
+    grid = open_grid()
+    pgrid = prepare_grid(grid, SearchConfig(), JACKAL)
+    plan = plan_path(pgrid, (0.0, 0.0), (30.0, 10.0), SearchConfig())  # bearing atan(1/3)
+    assert plan.ok and plan.goal_moved and not plan.goal_in_window
+    tx, ty = plan.target
+    assert tx == pytest.approx(4.95)  # the last column's centre
+    assert ty == pytest.approx(4.95 / 3, abs=0.1)
+    assert np.allclose(plan.path[-1], plan.target) and np.allclose(plan.path[0], (0.0, 0.0))
+
+
+def test_blocked_exit_falls_back_to_the_reachable_boundary_cell_nearest_in_bearing():
+    data = np.zeros((100, 100), np.int8)
+    data[30:70, 90:] = 100  # a lake on the east edge, where the ray would leave
+    grid = CostGrid(data, 0.1, -5.0, -5.0)
+    config = SearchConfig()
+    pgrid = prepare_grid(grid, config, JACKAL)
+    plan = plan_path(pgrid, (0.0, 0.0), (40.0, 0.0), config)
+    assert plan.ok
+    row, col = grid.world_to_cell(*plan.target)
+    assert not pgrid.blocked[row, col]
+    assert int(row) in (0, 99) or int(col) in (0, 99)
+    # Nearest in bearing: just past the inflated lake's corner, on the east edge.
+    free_east = np.nonzero(~pgrid.blocked[:, 99])[0]
+    bearings = np.abs(np.arctan2(grid.cell_to_world(free_east, 99)[1], 4.95))
+    assert abs(math.atan2(plan.target[1], plan.target[0])) == pytest.approx(bearings.min(), abs=1e-6)
+
+
+def test_goal_in_a_lethal_cell_snaps_to_the_nearest_free_cell_within_the_tolerance():
+    data = np.zeros((100, 100), np.int8)
+    data[45:56, 45:65] = 100  # a rock; the goal sits in it, nearer its west edge
+    grid = CostGrid(data, 0.1, -5.0, -5.0)
+    config = SearchConfig(goal_snap_radius=1.5)
+    pgrid = prepare_grid(grid, config, JACKAL)
+    goal_cell = (50, 48)
+    goal = tuple(float(v) for v in grid.cell_to_world(*goal_cell))
+    plan = plan_path(pgrid, (-4.0, 0.05), goal, config)
+    assert plan.ok and plan.goal_moved and plan.goal_in_window
+    row, col = grid.world_to_cell(*plan.target)
+    assert not pgrid.blocked[row, col]
+    free = np.argwhere(~pgrid.blocked)
+    nearest = np.sqrt(((free - goal_cell) ** 2).sum(1)).min()
+    assert math.hypot(int(row) - goal_cell[0], int(col) - goal_cell[1]) == pytest.approx(nearest)
+    assert (int(row), int(col)) == (50, 41)  # west edge 45, minus the 0.38 m inflation
+    assert np.allclose(plan.path[-1], plan.target)
+    too_far = plan_path(pgrid, (-4.0, 0.05), goal, SearchConfig(goal_snap_radius=0.3))
+    assert too_far.status == "goal_blocked" and not too_far.ok and len(too_far.path) == 0
+
+
+def test_a_walled_off_goal_is_a_result_not_an_exception():
+    data = np.zeros((100, 100), np.int8)
+    yy, xx = np.mgrid[:100, :100]
+    ring = np.abs(np.hypot(yy - 50, xx - 70) - 12) < 1.5
+    data[ring] = 100
+    grid = CostGrid(data, 0.1, -5.0, -5.0)
+    pgrid = prepare_grid(grid, SearchConfig(), JACKAL)
+    plan = plan_path(pgrid, (-4.0, 0.0), (2.05, 0.05), SearchConfig())
+    assert plan.status == "no_path" and plan.cost == math.inf and len(plan.path) == 0
+    assert "walled off" in plan.detail
+    assert plan_path(pgrid, (8.0, 0.0), (0.0, 0.0), SearchConfig()).status == "start_outside"
+
+
+def test_a_goal_cut_off_by_a_wall_running_out_of_the_window_becomes_a_boundary_target():
+    data = np.zeros((100, 100), np.int8)
+    data[:, 60] = 100  # a wall across the whole window between the robot and the goal
+    grid = CostGrid(data, 0.1, -5.0, -5.0)
+    pgrid = prepare_grid(grid, SearchConfig(), JACKAL)
+    plan = plan_path(pgrid, (-3.0, 0.0), (3.0, 1.0), SearchConfig())
+    assert plan.ok and not plan.final and plan.goal_in_window and plan.goal_moved
+    row, col = grid.world_to_cell(*plan.target)
+    assert (int(row) in (0, 99) or int(col) == 0) and int(col) < 60  # on the robot's side of the wall
+    walled = plan_path(pgrid, (-3.0, 0.0), (-1.0, 1.0), SearchConfig())
+    assert walled.ok and walled.final and not walled.goal_moved
+
+
+def test_a_robot_inside_inflated_cells_starts_from_the_nearest_free_cell():
+    data = np.zeros((60, 60), np.int8)
+    data[:, 30] = 100
+    data[59, 30] = 0
+    grid = CostGrid(data, 0.1, 0.0, 0.0)
+    config = SearchConfig()
+    pgrid = prepare_grid(grid, config, JACKAL)
+    start = (2.85, 1.0)  # 0.2 m from the wall: inside the 0.38 m inflation
+    assert blocked_at(pgrid, np.asarray([start]))[0]
+    plan = plan_path(pgrid, start, (1.0, 1.0), config)
+    assert plan.ok and np.allclose(plan.path[0], start)
+    assert not pgrid.blocked[plan.cells[:, 0], plan.cells[:, 1]].any()
+    # Only the escape leaves blocked cells; the rest of the path stays free.
+    inside = blocked_at(pgrid, plan.path)
+    assert inside[0] and not inside[np.argmax(~inside):].any()
+
+
+def test_smoothing_keeps_end_points_shortens_the_path_and_never_enters_blocked_cells():
+    rng = np.random.default_rng(3)
+    data = np.zeros((120, 120), np.int8)
+    yy, xx = np.mgrid[:120, :120]
+    for _ in range(25):
+        cy, cx, r = rng.integers(10, 110), rng.integers(10, 110), rng.integers(2, 6)
+        data[np.hypot(yy - cy, xx - cx) < r] = 100
+    data[rng.random(data.shape) < 0.3] = 40
+    grid = CostGrid(data, 0.1, 0.0, 0.0)
+    config = SearchConfig()
+    pgrid = prepare_grid(grid, config, JACKAL)
+    free = np.argwhere(~pgrid.blocked)
+    smoothed = 0
+    for _ in range(5):
+        a, b = free[rng.integers(len(free))], free[rng.integers(len(free))]
+        start = tuple(float(v) for v in grid.cell_to_world(*a))
+        goal = tuple(float(v) for v in grid.cell_to_world(*b))
+        plan = plan_path(pgrid, start, goal, config)
+        if not plan.ok:
+            continue
+        raw = np.stack(grid.cell_to_world(plan.cells[:, 0], plan.cells[:, 1]), 1)
+        assert np.allclose(plan.path[0], start) and np.allclose(plan.path[-1], goal)
+        dense = resample(plan.path, 0.01)
+        assert not blocked_at(pgrid, dense).any()
+        if len(raw) > 10:
+            smoothed += 1
+            assert plan.length < float(np.linalg.norm(np.diff(raw, axis=0), axis=1).sum())
+            spacing = np.linalg.norm(np.diff(plan.path, axis=0), axis=1)
+            assert spacing.max() <= config.path_spacing * 1.01
+    assert smoothed >= 2
+
+
+def test_robot_files_carry_planner_sections_and_bad_keys_are_named():
+    jackal, husky = load_planner_config("jackal"), load_planner_config("husky")
+    assert jackal.controller.cruise_speed <= 0.65 and husky.controller.cruise_speed <= 1.0
+    assert jackal.controller.horizon == 1.5 and jackal.controller.dt == 0.5
+    with pytest.raises(ConfigError, match=r"planner\.search\.cost_weight: -1.0 is below the minimum 0.0"):
+        load_config(PlannerConfig, {"search": {"cost_weight": -1.0}}, where="planner")
+    with pytest.raises(ConfigError, match=r"planner\.controller\.cruise: unknown key"):
+        load_config(PlannerConfig, {"controller": {"cruise": 1.0}}, where="planner")
