@@ -1,6 +1,7 @@
 """Evaluation over a dataset: resize to the test scale, predict, score at the label's resolution."""
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch.utils.data import DataLoader, Subset
 
@@ -18,7 +19,10 @@ def evaluate_model(model: torch.nn.Module, dataset: SegmentationDataset, transfo
     was_training = model.training
     model.eval()
     dataset.transform = EvalTransform(transform)
-    data = dataset if max_images is None or max_images >= len(dataset) else Subset(dataset, range(max_images))
+    data = dataset
+    if max_images is not None and max_images < len(dataset):
+        # Evenly spaced, so a capped run still sees every sequence (datasets are ordered by sequence).
+        data = Subset(dataset, np.linspace(0, len(dataset) - 1, max_images).round().astype(int).tolist())
     loader = DataLoader(data, batch_size=1, num_workers=workers)
     metric = SegmentationMetric(dataset.num_groups, device=device)
     items = loader

@@ -12,7 +12,7 @@ def register(sub) -> None:
     p.add_argument("--root", required=True, metavar="DIR", help="the dataset's local folder")
     p.add_argument("--split", default="test", help="split name or list file (default test)")
     p.add_argument("--grouping", help="grouping to score with (default: the checkpoint's)")
-    p.add_argument("--max-images", type=int, help="score only the first N images")
+    p.add_argument("--max-images", type=int, help="score only N images, evenly spaced over the split")
     p.add_argument("--workers", type=int, default=2, help="loader processes (default 2)")
     p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
     p.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
