@@ -36,6 +36,8 @@ class SimNodeConfig:
     cmd_timeout: float = field(default=0.5, metadata={"min": 0.0})  # stop when commands stop (sim time)
     ground_truth: bool = True  # /ganav/groups_gt, /ganav/classes_gt, /ganav/sim/pose
     duration: float = field(default=0.0, metadata={"min": 0.0})  # sim seconds, 0 = run until stopped
+    # Goal at this fraction of the expert route (1 = the world's goal): shorter runs for demos and tests.
+    goal_route_fraction: float = field(default=1.0, metadata={"min": 0.05, "max": 1.0})
 
 
 def main(args=None) -> int:
@@ -58,10 +60,12 @@ def _build_node_class():
     from ganav_core.bags import messages as m
     from ganav_core.robots import CameraSpec, load_robot
     from ganav_core.sim.camera import CAMERA_FRAME
+    from ganav_core.sim.expert import expert_route, route_point
     from ganav_core.sim.lidar import LIDAR_FRAME
     from ganav_core.sim.scenarios import make_world
     from ganav_core.sim.schedule import SensorSchedule
     from ganav_core.sim.session import SimSession
+    from ganav_core.sim.transforms import Pose2D
 
     from .diagnostics import OK, WARN, make_diagnostics
     from .params import declare_config, read_config
@@ -79,6 +83,10 @@ def _build_node_class():
             if cfg.lidar_azimuth_step:
                 profile = replace(profile, lidar=replace(profile.lidar, azimuth_step_deg=cfg.lidar_azimuth_step))
             self.world = make_world(cfg.scenario, cfg.seed)
+            self.goal = self.world.goal
+            if cfg.goal_route_fraction < 1.0:
+                x, y, yaw = route_point(expert_route(self.world, profile), cfg.goal_route_fraction)
+                self.goal = Pose2D(x, y, yaw)
             self.session = SimSession(self.world, profile, seed=cfg.seed, camera=camera)
             self.schedule = SensorSchedule.for_robot(profile, camera)
             sensor = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
@@ -113,7 +121,7 @@ def _build_node_class():
             self._running = True
             self._thread = threading.Thread(target=self._run, name="sim", daemon=True)
             self._thread.start()
-            g = self.world.goal
+            g = self.goal
             self.get_logger().info(f"simulating {cfg.scenario} seed {cfg.seed} with a {cfg.robot} "
                                    f"({cfg.time_mode} time); goal ({g.x:.1f}, {g.y:.1f})")
 
@@ -145,7 +153,7 @@ def _build_node_class():
             cfg, sched, session = self.cfg, self.schedule, self.session
             start_ns = int(cfg.start_time * 1e9)
             wall0 = time.monotonic()
-            goal = self.world.goal
+            goal = self.goal
             goal_z = float(self.world.height_at(goal.x, goal.y))
             tick = 0
             self._sim_time = cfg.start_time

@@ -171,3 +171,12 @@ class PathFollower:
         if abs(curvature) * v > self.w_max:
             v = self.w_max / abs(curvature)
         return v, curvature * v, False
+
+
+def route_point(path: np.ndarray, fraction: float) -> tuple[float, float, float]:
+    """(x, y, heading) at `fraction` (0..1) of a path's length."""
+    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
+    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    i = int(np.clip(np.searchsorted(arc, fraction * arc[-1]), 1, len(path) - 1))
+    (x0, y0), (x1, y1) = path[i - 1], path[i]
+    return float(x1), float(y1), float(np.arctan2(y1 - y0, x1 - x0))

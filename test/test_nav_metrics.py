@@ -1,0 +1,26 @@
+"""Trajectory figures by hand on real synthetic worlds."""
+import numpy as np
+
+from ganav_core.groups import RUGD_CLASS_ID
+from ganav_core.sim.nav_metrics import most_navigable_classes, path_length, trajectory_selection
+from ganav_core.sim.scenarios import make_world
+
+
+def test_route_surfaces_and_selection():
+    walkway = make_world("walkway", 1)
+    assert RUGD_CLASS_ID["concrete"] in most_navigable_classes(walkway)
+    assert trajectory_selection(walkway, walkway.route) > 0.95  # the designed route is on the walkway
+    off_road = make_world("off_road", 1)
+    chosen = most_navigable_classes(off_road)
+    assert RUGD_CLASS_ID["concrete"] not in chosen and RUGD_CLASS_ID["grass"] in chosen
+
+
+def test_selection_weights_by_length():
+    class Strip:  # asphalt (9) for x < 0, grass (2) elsewhere
+        @staticmethod
+        def class_at(x, y):
+            return np.where(np.asarray(x) < 0, 9, 2)
+
+    xy = np.array([[-2.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [4.0, 0.0]])  # 1 m on, then 2 m and 3 m off
+    assert trajectory_selection(Strip(), xy, np.array([9])) == 1.0 / 6.0
+    assert path_length([[0, 0], [3, 4], [3, 5]]) == 6.0
