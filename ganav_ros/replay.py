@@ -53,7 +53,9 @@ class Recorder:
     """Raw subscriptions written straight into a rosbag2 MCAP bag; thread safe; close() always leaves
     a readable bag."""
 
-    def __init__(self, node, path: Path, topics: dict[str, str]) -> None:
+    def __init__(self, node, path: Path, topics: dict[str, str], compress: bool = False,
+                 best_effort: set[str] | frozenset = frozenset()) -> None:
+        """`best_effort`: topics to record best effort even if no best-effort publisher is up yet."""
         from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
@@ -62,18 +64,22 @@ class Recorder:
             raise GanavError(f"{path}: already exists; choose a new recording path")
         self._lock = threading.Lock()
         self._writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compress:  # zstd-compressed MCAP chunks
+            from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
+
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
         store = get_typestore(Stores.ROS2_JAZZY)
         self.counts = {t: 0 for t in topics}
         self._subs = []
         for topic, msgtype in topics.items():
             conn = self._writer.add_connection(topic, msgtype, typestore=store)
-            best_effort = any(str(i.qos_profile.reliability).endswith("BEST_EFFORT")
-                              for i in node.get_publishers_info_by_topic(topic))
+            lossy = topic in best_effort or any(str(i.qos_profile.reliability).endswith("BEST_EFFORT")
+                                                 for i in node.get_publishers_info_by_topic(topic))
             # Reliable + keep-all: DDS flow control holds the publisher back instead of overwriting
             # samples the recorder has not written yet.
             qos = (QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
-                   if best_effort else
+                   if lossy else
                    QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE))
             self._subs.append(node.create_subscription(message_class(msgtype), topic,
                                                        self._callback(topic, conn, node), qos, raw=True))
