@@ -54,8 +54,10 @@ def stack_spec(robot: str = "jackal", sim: str | None = None, seed: int = 1, ext
         files = [p for p in [params_dir() / f"{name.removesuffix('_node')}.yaml"] if p.is_file()]
         files += list(extra_files or [])
         params: dict = {}
-        if name in ("costmap_node", "planner_node", "sim_node"):
+        if name in ("planner_node", "sim_node"):
             params["robot"] = robot
+        elif name == "costmap_node":
+            params["costmap.robot"] = robot
         if sim:
             params["use_sim_time"] = True
         if name == "sim_node":

@@ -11,6 +11,8 @@ BENCHMARKS = {
     "sim": "ms per camera frame (640x480) and per LiDAR scan of the synthetic sensors, one thread",
     "model": "img/s per variant, torch eager vs onnxruntime, interleaved",
     "segmentation": "the Segmenter per variant and backend at the node's input size, interleaved",
+    "costmap": "ms per costmap update: a 640x480 group mask plus a 30k-point scan into a 200x200 grid, one thread",
+    "planner": "median replan time on a 200x200 costmap and the controller step time, one thread",
 }
 
 

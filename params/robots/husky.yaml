@@ -45,3 +45,55 @@ lidar_mount:                   # lidar frame in base_link
   roll_deg: 0.0
   pitch_deg: 0.0
   yaw_deg: 0.0
+
+planner:                       # TERP-style planner (ganav_core.planner); ROS parameters planner.* override it
+  search:
+    cost_weight: 5.0           # step cost = step length x (1 + cost_weight x mean cell cost / 100)
+    lethal_cost: 100           # cells at or above are lethal (TERP: 80)
+    unknown_cost: 20           # cost of unknown (-1) cells
+    inflation_radius: null     # null: the footprint's circumscribed radius (0.711 m)
+    inflation_margin: 0.05     # m added to the inflation radius
+    ramp_distance: 0.8         # m of soft cost beyond the inflated cells
+    ramp_cost: 40              # cost at the inflated edge, falling to 0 over ramp_distance
+    goal_snap_radius: 1.5      # m: a blocked goal moves to the nearest free cell this close
+    start_escape_radius: 1.5   # m: a robot inside inflated cells starts from the nearest free cell
+    smoothing_iterations: 30
+    smoothing_weight: 0.5
+    path_spacing: 0.05         # m
+  controller:                  # dynamic window approach
+    cruise_speed: 0.5          # m/s (Nav2 demo: 0.5; TERP: v <= 0.65)
+    max_turn_rate: 0.6         # rad/s (TERP: 0.4; the Husky's limit: 1.0)
+    dt: 0.5                    # s: the window is what the accelerations reach in dt (TERP)
+    horizon: 1.5               # s rolled out (TERP)
+    rollout_step: 0.1          # s between rollout poses
+    control_period: 0.1        # s between commands (the node sets it from its control rate)
+    linear_samples: 9
+    angular_samples: 21
+    goal_tolerance: 0.4        # m
+    lookahead: 1.2             # m along the path for the heading error
+    rotate_in_place_above: 1.0 # rad
+    progress_weight: 3.0
+    path_distance_weight: 2.0
+    heading_weight: 0.5
+    terrain_cost_weight: 1.0
+    clearance_weight: 0.3
+    clearance_cap: 1.2         # m
+    speed_weight: 0.5
+
+costmap:                       # terrain costs for this robot (ganav_core.costmap.TerrainCosts)
+  group_costs:                 # group name -> 0..100 (100 lethal), -1 unknown
+    background: -1
+    smooth: 0
+    rough: 20
+    bumpy: 50
+    forbidden: 100
+    obstacle: 100
+    navigable: 10              # rugd_4's merged ground group
+    water: 100                 # rugd_4
+  slope_critical_rad: 1.0      # REFERENCE.md section 5's recipe
+  step_critical_m: 0.15        # below the 0.165 m wheel radius, above the recipe's 0.12 m
+  roughness_critical_m: 0.05
+  slope_weight: 0.4
+  step_weight: 0.4
+  roughness_weight: 0.2
+  max_point_height_m: 1.4      # branches higher above base_link cannot touch a Husky

@@ -1,0 +1,108 @@
+"""Costmap configuration: the per-robot terrain costs (robot file `costmap:` section) and the
+costmap's own settings (params/costmap.yaml, `costmap` in the node's parameters)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from ..errors import ConfigError
+from ..grid import LETHAL, UNKNOWN
+from ..groups import GROUP_NAMES, IGNORE_INDEX
+
+# The defaults of the issue; groupings with other names (rugd_4: navigable, water) are covered too.
+DEFAULT_GROUP_COSTS = {"background": UNKNOWN, "smooth": 0, "rough": 20, "bumpy": 50, "forbidden": LETHAL,
+                       "obstacle": LETHAL, "navigable": 10, "water": LETHAL}
+
+
+@dataclass(frozen=True)
+class TerrainCosts:
+    """The robot file's `costmap:` section: what each group costs and which ground is too steep,
+    too high a step or too rough for this robot (REFERENCE.md section 5's recipe: each term is
+    value / critical, clipped at 1; slope or step at their critical value are lethal)."""
+
+    # group name -> cost 0..100, 100 lethal, -1 unknown
+    group_costs: dict[str, int] = field(default_factory=lambda: dict(DEFAULT_GROUP_COSTS))
+    slope_critical_rad: float = field(default=1.0, metadata={"min": 0.05, "max": 1.5})
+    step_critical_m: float = field(default=0.12, metadata={"min": 0.01, "max": 2.0})
+    roughness_critical_m: float = field(default=0.05, metadata={"min": 0.001, "max": 1.0})
+    slope_weight: float = field(default=0.4, metadata={"min": 0.0})
+    step_weight: float = field(default=0.4, metadata={"min": 0.0})
+    roughness_weight: float = field(default=0.2, metadata={"min": 0.0})
+    # Points higher than this above base_link (branches, canopy) cannot touch the robot.
+    max_point_height_m: float = field(default=1.5, metadata={"min": 0.1, "max": 10.0})
+
+    def __post_init__(self) -> None:
+        for name, cost in self.group_costs.items():
+            if not (cost == UNKNOWN or 0 <= cost <= LETHAL):
+                raise ConfigError(f"group_costs.{name}: {cost} is not a cost; use 0..100 (100 lethal) or -1 (unknown)")
+        if self.slope_weight + self.step_weight + self.roughness_weight <= 0:
+            raise ConfigError("slope_weight, step_weight and roughness_weight must not all be 0")
+
+    @property
+    def weights(self) -> tuple[float, float, float]:
+        """(slope, step, roughness) weights, normalised to sum 1."""
+        total = self.slope_weight + self.step_weight + self.roughness_weight
+        return self.slope_weight / total, self.step_weight / total, self.roughness_weight / total
+
+    def cost_table(self, group_names: tuple[str, ...]) -> np.ndarray:
+        """256-entry int16 lookup: mask group id -> cost; ids beyond the names and IGNORE_INDEX -> unknown."""
+        if len(group_names) > IGNORE_INDEX:
+            raise ConfigError(f"group_names: at most {IGNORE_INDEX} groups, got {len(group_names)}")
+        table = np.full(256, UNKNOWN, np.int16)
+        for gid, name in enumerate(group_names):
+            if name not in self.group_costs:
+                known = ", ".join(sorted(self.group_costs))
+                raise ConfigError(f"group_names: group {name!r} has no cost in costmap.group_costs (it has {known})")
+            table[gid] = self.group_costs[name]
+        return table
+
+
+@dataclass(frozen=True)
+class CostmapConfig:
+    """The rolling costmap: window, semantic projection, LiDAR filtering and decay."""
+
+    robot: str = "jackal"  # robot profile: mounts, footprint and its costmap section
+    resolution: float = field(default=0.1, metadata={"min": 0.01, "max": 2.0})  # m per cell
+    size: float = field(default=20.0, metadata={"min": 1.0, "max": 500.0})  # m, square window round the robot
+    frame: str = "odom"
+    # mask group id -> name (the segmentation checkpoint's grouping order)
+    group_names: tuple[str, ...] = GROUP_NAMES
+    projection: Literal["flat", "elevation"] = "flat"  # flat: the paper's ground-plane homography
+    max_range: float = field(default=10.0, metadata={"min": 0.5, "max": 200.0})  # m, horizontal, from the camera
+    min_depth: float = field(default=0.2, metadata={"min": 0.01, "max": 10.0})  # m along the optical axis
+    # Cells in view whose pixels have no cost (background, void): None leaves them as they were;
+    # a cost marks "looked and saw nothing navigable" (e.g. 50), -1 clears them to unknown.
+    unseen_in_view_cost: int | None = None
+    point_min_range: float = field(default=0.4, metadata={"min": 0.0, "max": 100.0})  # m from the LiDAR
+    point_max_range: float = field(default=20.0, metadata={"min": 0.5, "max": 500.0})
+    self_filter_margin: float = field(default=0.1, metadata={"min": 0.0, "max": 2.0})  # m round the footprint
+    neighbourhood: int = field(default=1, metadata={"min": 1, "max": 5})  # cells: plane-fit and step radius
+    # Obstacles up to twice this wide are steps over their whole footprint, not only at their rim
+    # (a top-hat); 0 turns that off. Convex creases (a ramp's top) read up to ~slope change x radius / 2.
+    obstacle_radius: float = field(default=0.4, metadata={"min": 0.0, "max": 5.0})  # m
+    # Height ranges within one cell up to this are LiDAR noise, not a step (m).
+    height_noise: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0})
+    decay_time: float = field(default=10.0, metadata={"min": 0.0})  # s; older cells are dropped; 0 keeps all
+    # Elevation projection: gaps between LiDAR rings take the mean height of measured cells this near (m).
+    surface_fill_radius: float = field(default=1.0, metadata={"min": 0.0, "max": 20.0})
+    occlusion_tolerance_px: float = field(default=1.0, metadata={"min": 0.0, "max": 50.0})
+
+    def __post_init__(self) -> None:
+        if not self.group_names:
+            raise ConfigError("group_names: at least one group is needed")
+        if self.point_max_range <= self.point_min_range:
+            raise ConfigError("point_max_range must be above point_min_range")
+        cost = self.unseen_in_view_cost
+        if cost is not None and not (cost == UNKNOWN or 0 <= cost <= LETHAL):
+            raise ConfigError(f"unseen_in_view_cost: {cost} is not a cost; use 0..100 or -1")
+        cells = self.cells
+        if cells < 3 or cells > 5000:
+            raise ConfigError(f"size / resolution gives {cells} cells a side; use 3..5000")
+
+    @property
+    def cells(self) -> int:
+        """Cells along each side of the window."""
+        return int(math.ceil(self.size / self.resolution - 1e-9))

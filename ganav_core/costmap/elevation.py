@@ -1,0 +1,284 @@
+"""LiDAR elevation: point filtering and frames, per-cell height statistics, and terrain cost.
+
+Per cell the layer keeps the point count, mean and sum of squared deviations (merged scan by
+scan with Chan's formula, so accumulation is exact and stable), the minimum and maximum height.
+Terrain cost follows REFERENCE.md section 5. A least-squares plane through the mean heights of
+each cell's neighbourhood (moments by box filters; the next wider window where the cells lie on
+a line, as on one LiDAR ring) gives the slope and the roughness (std of the point-to-plane
+distance, the cells' own spread included). The step is the largest of (a) the rise of a cell's
+mean height over a 3x3 neighbour's, less the ground plane's rise between them, so slopes are not
+steps (rims, ledges, cliffs); (b) the top-hat: its mean over the morphological opening of the
+means with an `obstacle_radius` square (planes and valleys pass an opening unchanged, anything
+narrower than the square is removed, so a box is a step over its whole footprint, its top
+included); (c) the height range of its own points less the LiDAR noise (a face inside the cell).
+The ground plane comes from the opened heights, so a box edge in the window does not tilt it.
+Each term is value / critical, clipped at 1; the cost is their weighted sum x 99, and a slope or
+step at its critical value is lethal. Cells without returns stay unknown.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from ..grid import LETHAL, UNKNOWN
+from .config import TerrainCosts
+
+# Regularises the plane fit where a neighbourhood's points lie on a line (a single LiDAR ring):
+# the slope across the line is then taken as flat. In units of resolution squared.
+PLANE_RIDGE = 0.01
+# A window whose points spread less than this across their narrowest direction (variance, in
+# resolution squared) lies on a line; the plane then comes from the next wider window.
+DEGENERATE_SPREAD = 0.1
+NEIGHBOUR_OFFSETS = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
+
+
+@dataclass(frozen=True)
+class PointFilter:
+    """Which returns are kept: finite, within the LiDAR range, off the robot body, below the ceiling."""
+
+    min_range: float
+    max_range: float
+    body_half_x: float  # the footprint plus margin, base_link
+    body_half_y: float
+    body_top: float  # m above base_link
+    max_height: float  # m above base_link
+
+
+@dataclass
+class ScanSummary:
+    received: int
+    kept: int
+    in_window: int
+    non_finite: int
+
+
+def transform_points(matrix: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.ndarray):
+    """Element-wise 4x4 transform (no BLAS threads for a 3x3 product)."""
+    m = matrix
+    return (m[0, 0] * x + m[0, 1] * y + m[0, 2] * z + m[0, 3],
+            m[1, 0] * x + m[1, 1] * y + m[1, 2] * z + m[1, 3],
+            m[2, 0] * x + m[2, 1] * y + m[2, 2] * z + m[2, 3])
+
+
+def filter_points(points: np.ndarray, base_T_lidar: np.ndarray, keep: PointFilter):
+    """(x, y, z in base_link of the kept points, number of non-finite points) of (N, >=3) lidar points."""
+    p = np.asarray(points)
+    if p.ndim != 2 or p.shape[1] < 3:
+        raise ValueError(f"points must be (N, 3+), got shape {p.shape}")
+    x, y, z = (p[:, k].astype(np.float64) for k in range(3))
+    finite = np.isfinite(x) & np.isfinite(y) & np.isfinite(z)
+    non_finite = int(finite.size - np.count_nonzero(finite))
+    if non_finite:
+        x, y, z = x[finite], y[finite], z[finite]
+    r2 = x * x + y * y + z * z
+    bx, by, bz = transform_points(base_T_lidar, x, y, z)
+    on_body = (np.abs(bx) <= keep.body_half_x) & (np.abs(by) <= keep.body_half_y) & (bz <= keep.body_top)
+    ok = (r2 >= keep.min_range ** 2) & (r2 <= keep.max_range ** 2) & ~on_body & (bz <= keep.max_height)
+    return bx[ok], by[ok], bz[ok], non_finite
+
+
+class ElevationStats:
+    """Per-cell height statistics on window-shaped arrays (owned by the RollingWindow)."""
+
+    LAYERS = {"count": (np.float64, 0.0), "mean": (np.float64, 0.0), "m2": (np.float64, 0.0),
+              "zmin": (np.float32, np.inf), "zmax": (np.float32, -np.inf), "elevation_stamp": (np.float64, -np.inf)}
+
+    @staticmethod
+    def merge(layers: dict, flat: np.ndarray, z: np.ndarray, stamp: float, stale_before: float) -> int:
+        """Add points (flat cell index, odom z) observed at `stamp`; cells last seen before
+        `stale_before` restart from these points. Returns the number of cells touched."""
+        if flat.size == 0:
+            return 0
+        size = layers["count"].size
+        count_b = np.bincount(flat, minlength=size)
+        cells = np.flatnonzero(count_b)
+        nb = count_b[cells].astype(np.float64)
+        ref = float(z.mean())  # sums about a reference height keep the variance exact
+        dz = z - ref
+        mean_b = np.bincount(flat, weights=dz, minlength=size)[cells] / nb
+        sq_b = np.bincount(flat, weights=dz * dz, minlength=size)[cells]
+        m2_b = np.maximum(sq_b - nb * mean_b * mean_b, 0.0)
+        mean_b += ref
+        zmin_b = np.full(size, np.inf, np.float32)
+        zmax_b = np.full(size, -np.inf, np.float32)
+        z32 = z.astype(np.float32)
+        np.minimum.at(zmin_b, flat, z32)
+        np.maximum.at(zmax_b, flat, z32)
+        count, mean, m2 = (layers[k].reshape(-1) for k in ("count", "mean", "m2"))
+        zmin, zmax, seen = (layers[k].reshape(-1) for k in ("zmin", "zmax", "elevation_stamp"))
+        stale = seen[cells] < stale_before
+        na = np.where(stale, 0.0, count[cells])
+        ma = mean[cells]
+        n = na + nb
+        delta = mean_b - ma
+        mean[cells] = np.where(stale, mean_b, ma + delta * nb / n)
+        m2[cells] = np.where(stale, 0.0, m2[cells]) + m2_b + delta * delta * na * nb / n
+        count[cells] = n
+        zmin[cells] = np.where(stale, zmin_b[cells], np.minimum(zmin[cells], zmin_b[cells]))
+        zmax[cells] = np.where(stale, zmax_b[cells], np.maximum(zmax[cells], zmax_b[cells]))
+        seen[cells] = stamp
+        return int(cells.size)
+
+
+@dataclass
+class TerrainTerms:
+    """Per-cell slope (rad), step (m), roughness (m) and cost (int8, -1 unknown)."""
+
+    slope: np.ndarray
+    step: np.ndarray
+    roughness: np.ndarray
+    cost: np.ndarray
+
+
+def _box(array: np.ndarray, radius: int) -> np.ndarray:
+    k = 2 * radius + 1
+    return cv2.boxFilter(array.astype(np.float32, copy=False), -1, (k, k), normalize=False,
+                         borderType=cv2.BORDER_CONSTANT)
+
+
+def terrain_terms(count: np.ndarray, mean: np.ndarray, m2: np.ndarray, zmin: np.ndarray, zmax: np.ndarray,
+                  known: np.ndarray, resolution: float, costs: TerrainCosts, radius: int = 1,
+                  obstacle_radius: int = 4, height_noise: float = 0.02) -> TerrainTerms:
+    """Slope, step, roughness and cost of every cell from its height statistics (radii in cells)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # empty windows: masked by `known`
+        return _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius, obstacle_radius,
+                              height_noise)
+
+
+class _Neighbourhoods:
+    """xy moments of the known cells over every (2r+1)^2 window (box filters, float32), for plane
+    fits of per-cell heights. Coordinates are metres from the grid centre."""
+
+    def __init__(self, known: np.ndarray, resolution: float, radius: int) -> None:
+        rows, cols = known.shape
+        self.w, self.radius = known.astype(np.float32), radius
+        self.x = ((np.arange(cols, dtype=np.float32) - cols / 2.0) * np.float32(resolution))[None, :]
+        self.y = ((np.arange(rows, dtype=np.float32) - rows / 2.0) * np.float32(resolution))[:, None]
+        w, x, y = self.w, self.x, self.y
+        wx, wy = w * x, w * y
+        self.inv = 1.0 / _box(w, radius)
+        self.mx, self.my = _box(wx, radius) * self.inv, _box(wy, radius) * self.inv
+        cxx = _box(wx * x, radius) * self.inv - self.mx * self.mx
+        cyy = _box(wy * y, radius) * self.inv - self.my * self.my
+        self.cxy = _box(wx * y, radius) * self.inv - self.mx * self.my
+        # The spread across a window's narrowest direction: ~0 when its cells lie on a line.
+        self.narrowest = 0.5 * (cxx + cyy) - np.sqrt(np.maximum(0.25 * (cxx - cyy) ** 2 + self.cxy ** 2, 0.0))
+        self.ridge = np.float32(PLANE_RIDGE * resolution ** 2)
+        self.cxx, self.cyy = cxx + self.ridge, cyy + self.ridge
+        self.inv_det = 1.0 / (self.cxx * self.cyy - self.cxy * self.cxy)
+
+    def fit(self, z: np.ndarray, spread: np.ndarray | None = None):
+        """(dz/dx, dz/dy, residual variance or None) of the least-squares plane per window; `spread`
+        adds each cell's own height variance to the residual."""
+        r, w, x, y = self.radius, self.w, self.x, self.y
+        wz = w * z
+        mz = _box(wz, r) * self.inv
+        cxz = _box(wz * x, r) * self.inv - self.mx * mz
+        cyz = _box(wz * y, r) * self.inv - self.my * mz
+        a = (self.cyy * cxz - self.cxy * cyz) * self.inv_det
+        b = (self.cxx * cyz - self.cxy * cxz) * self.inv_det
+        if spread is None:
+            return a, b, None
+        czz = _box(wz * z + spread, r) * self.inv - mz * mz
+        # Residual variance of z - (a x + b y) (the ridge is not part of the data).
+        residual = (czz - 2 * (a * cxz + b * cyz) + a * a * (self.cxx - self.ridge) + 2 * a * b * self.cxy
+                    + b * b * (self.cyy - self.ridge))
+        return a, b, residual
+
+
+def _robust_fit(near: _Neighbourhoods, wide: _Neighbourhoods, resolution: float, z, spread=None):
+    """The near window's plane, or the wider window's where the near one's cells lie on a line
+    (a LiDAR ring): across the ring the near window knows nothing."""
+    a, b, var = near.fit(z, spread)
+    a2, b2, var2 = wide.fit(z, spread)
+    line = near.narrowest < DEGENERATE_SPREAD * resolution ** 2
+    a, b = np.where(line, a2, a), np.where(line, b2, b)
+    return a, b, (None if var is None else np.where(line, var2, var))
+
+
+def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius, obstacle_radius,
+                   height_noise) -> TerrainTerms:
+    # Heights about a reference keep float32 exact enough (odom z can be far from 0).
+    reference = float(mean[known].mean()) if known.any() else 0.0
+    m = np.where(known, mean - reference, 0.0).astype(np.float32)
+    variance = np.where(known, m2 / np.maximum(count, 1.0), 0.0).astype(np.float32)
+    near, wide = _Neighbourhoods(known, resolution, radius), _Neighbourhoods(known, resolution, radius + 1)
+    a, b, residual = _robust_fit(near, wide, resolution, m, variance)
+    a, b = np.where(known, a, 0.0), np.where(known, b, 0.0)
+    gradient = np.hypot(a, b)
+    slope = np.arctan(gradient)
+    roughness = np.sqrt(np.clip(np.where(known, residual, 0.0), 0.0, None)) / np.sqrt(1.0 + gradient * gradient)
+    # The ground under obstacles: the opening removes what is narrower than the obstacle square and
+    # keeps planes, so its plane is the ground's slope, not tilted by a box edge in the window.
+    ground = np.where(known, _opening(m, known, obstacle_radius), 0.0).astype(np.float32) if obstacle_radius > 0 else m
+    ga, gb, _ = wide.fit(ground)
+    ga, gb = _gentlest_neighbour(np.where(known, ga, 0.0), np.where(known, gb, 0.0), known)
+    spread = np.where(known, zmax - zmin, 0.0)
+    step = _step_heights(m, spread, ground if obstacle_radius > 0 else None, known, ga, gb, resolution, height_noise)
+    cost = terrain_cost(slope, step, roughness, known, costs)
+    return TerrainTerms(slope.astype(np.float32), step, roughness.astype(np.float32), cost)
+
+
+def _gentlest_neighbour(a: np.ndarray, b: np.ndarray, known: np.ndarray):
+    """Per cell, its gradient direction at the least magnitude among its own and its known 3x3
+    neighbours'. A fit across a step edge tilts towards the step, but some neighbour lies wholly on
+    one side of it; on a real slope all neighbours agree, so nothing changes there."""
+    magnitude = np.where(known, np.hypot(a, b), np.inf).astype(np.float32)
+    least = cv2.erode(magnitude, np.ones((3, 3), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(magnitude > 0, least / magnitude, 0.0)
+    scale = np.where(known, scale, 0.0).astype(np.float32)
+    return a * scale, b * scale
+
+
+def _opening(heights: np.ndarray, known: np.ndarray, radius: int) -> np.ndarray:
+    """Grey opening (min then max filter, (2r+1)^2 square) of the known heights; unknown cells
+    take part in neither filter."""
+    kernel = np.ones((2 * radius + 1, 2 * radius + 1), np.uint8)
+    eroded = cv2.erode(np.where(known, heights, np.inf).astype(np.float32), kernel, borderType=cv2.BORDER_CONSTANT,
+                       borderValue=np.inf)
+    eroded[~np.isfinite(eroded)] = -np.inf  # a window without data gives no evidence
+    return cv2.dilate(eroded, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=-np.inf)
+
+
+def _step_heights(mean, spread, ground, known, a, b, resolution, noise) -> np.ndarray:
+    """The largest of: the rise of a cell's mean height over a 3x3 neighbour's less the ground
+    plane's rise between them; its mean over the opened ground (the top-hat); and the height range
+    of its own points less the LiDAR's noise (a face inside one cell). Means make the first two
+    insensitive to noise; what a plane puts between two points of a cell or two centroids is
+    taken off each."""
+    height = np.where(known, mean, -np.inf).astype(np.float32)
+    below = np.pad(np.where(known, mean, np.inf).astype(np.float32), 1, constant_values=np.inf)
+    rows, cols = height.shape
+    a32, b32 = (a * resolution).astype(np.float32), (b * resolution).astype(np.float32)
+    step = np.full_like(height, -np.inf)
+    tmp = np.empty_like(step)
+    for dr, dc in NEIGHBOUR_OFFSETS:
+        # The plane makes the neighbour (dc, dr) cells away higher by a*dc + b*dr cells' worth.
+        np.subtract(height, below[1 + dr:1 + dr + rows, 1 + dc:1 + dc + cols], out=tmp)
+        if dc:
+            np.add(tmp, a32, out=tmp) if dc > 0 else np.subtract(tmp, a32, out=tmp)
+        if dr:
+            np.add(tmp, b32, out=tmp) if dr > 0 else np.subtract(tmp, b32, out=tmp)
+        np.maximum(step, tmp, out=step)
+    if ground is not None:
+        np.maximum(step, height - ground.astype(np.float32), out=step)
+    gradient = np.hypot(a, b).astype(np.float32) * np.float32(resolution)
+    step -= gradient * np.float32(math.sqrt(0.5))  # centroids sit up to half a cell off centre
+    own = spread.astype(np.float32) - gradient * np.float32(math.sqrt(2.0)) - np.float32(noise)
+    np.maximum(step, own, out=step)
+    return np.where(known, np.clip(step, 0.0, None), 0.0).astype(np.float32)
+
+
+def terrain_cost(slope, step, roughness, known, costs: TerrainCosts) -> np.ndarray:
+    """int8 cost: weighted (value / critical, clipped at 1) x 99; lethal at a critical slope or step."""
+    w_slope, w_step, w_rough = costs.weights
+    s = np.minimum(slope / costs.slope_critical_rad, 1.0)
+    st = np.minimum(step / costs.step_critical_m, 1.0)
+    r = np.minimum(roughness / costs.roughness_critical_m, 1.0)
+    value = np.rint((LETHAL - 1) * (w_slope * s + w_step * st + w_rough * r))
+    cost = np.where((s >= 1.0) | (st >= 1.0), LETHAL, value)
+    return np.where(known, cost, UNKNOWN).astype(np.int8)

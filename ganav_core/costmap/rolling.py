@@ -1,0 +1,217 @@
+"""The rolling costmap: semantic and elevation layers in a robot-centred odom window, fused.
+
+    costmap = Costmap(CostmapConfig(robot="jackal"), camera=CameraModel.from_k(K, 640, 480))
+    costmap.update_scan(points_lidar, stamp_ns, odom_T_base)   # (N, 3+) float, lidar frame
+    costmap.update_mask(group_mask, stamp_ns, odom_T_base)     # HxW uint8 group ids
+    grid = costmap.grid()                                      # CostGrid, OccupancyGrid semantics
+
+Every update first moves the window to the robot, then drops cells older than `decay_time`
+behind the newest stamp seen. Each cell keeps the stamp of its last observation (`age`).
+Inputs that would present old data as new are refused with InputRejected (the node counts them).
+"""
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..geometry import CameraModel, base_from_camera, base_from_lidar
+from ..grid import UNKNOWN, CostGrid
+from ..robots import RobotProfile, load_robot, load_robot_section
+from .config import CostmapConfig, TerrainCosts
+from .elevation import ElevationStats, PointFilter, ScanSummary, TerrainTerms, filter_points, terrain_terms, \
+    transform_points
+from .fusion import fuse
+from .semantic import NOT_SEEN, SemanticProjector
+from .window import RollingWindow
+
+LAYER_NAMES = ("fused", "semantic", "elevation")
+
+
+class InputRejected(ValueError):
+    """An input the costmap will not integrate; `kind` names why (for counting on /diagnostics)."""
+
+    def __init__(self, kind: str, detail: str) -> None:
+        super().__init__(f"{kind}: {detail}")
+        self.kind = kind
+        self.detail = detail
+
+
+class Costmap:
+    def __init__(self, config: CostmapConfig = CostmapConfig(), robot: RobotProfile | None = None,
+                 terrain: TerrainCosts | None = None, camera: CameraModel | None = None) -> None:
+        self.config = config
+        self.robot = robot if robot is not None else load_robot(config.robot)
+        self.terrain = terrain if terrain is not None else load_robot_section(config.robot, TerrainCosts, "costmap")
+        self.cost_table = self.terrain.cost_table(config.group_names)
+        self.base_T_lidar = base_from_lidar(self.robot.lidar_mount)
+        self.base_T_camera = base_from_camera(self.robot.camera_mount)
+        margin = config.self_filter_margin
+        self.point_filter = PointFilter(
+            min_range=config.point_min_range, max_range=config.point_max_range,
+            body_half_x=self.robot.footprint_half_x + margin, body_half_y=self.robot.footprint_half_y + margin,
+            body_top=float(self.base_T_lidar[2, 3]) + margin, max_height=self.terrain.max_point_height_m)
+        self.window = RollingWindow(config.resolution, config.cells)
+        self.window.add_layer("semantic", np.int8, UNKNOWN)
+        self.window.add_layer("semantic_stamp", np.float64, -np.inf)
+        for name, (dtype, fill) in ElevationStats.LAYERS.items():
+            self.window.add_layer(name, dtype, fill)
+        self.projector: SemanticProjector | None = None
+        self.set_camera(camera if camera is not None else CameraModel.from_spec(self.robot.camera))
+        self.stamp_ns = 0  # newest stamp integrated (the output grids carry it)
+        self._last_mask_ns = -1
+        self._last_scan_ns = -1
+        self._terms: TerrainTerms | None = None
+
+    # -- inputs ------------------------------------------------------------------------------------
+    def set_camera(self, camera: CameraModel) -> None:
+        """Use these intrinsics (from CameraInfo) for the following masks."""
+        if self.projector is not None and self.projector.camera == camera:
+            return
+        c = self.config
+        self.projector = SemanticProjector(camera, self.base_T_camera, c.max_range, c.min_depth,
+                                           c.occlusion_tolerance_px)
+
+    @property
+    def camera(self) -> CameraModel:
+        return self.projector.camera
+
+    @property
+    def now(self) -> float:
+        """Seconds of the newest stamp integrated."""
+        return self.stamp_ns * 1e-9
+
+    def _begin(self, stamp_ns: int, last_ns: int, what: str, odom_T_base: np.ndarray) -> None:
+        if stamp_ns <= last_ns:
+            raise InputRejected("out_of_order", f"{what} stamp {stamp_ns * 1e-9:.3f} s is not after the last "
+                                                f"{what} at {last_ns * 1e-9:.3f} s")
+        decay = self.config.decay_time
+        if decay > 0 and stamp_ns < self.stamp_ns - decay * 1e9:
+            raise InputRejected("stale", f"{what} is {(self.stamp_ns - stamp_ns) * 1e-9:.1f} s older than the map")
+        pose = np.asarray(odom_T_base, np.float64)
+        if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
+            raise InputRejected("pose", "the robot pose must be a finite 4x4 transform")
+        self.stamp_ns = max(self.stamp_ns, int(stamp_ns))
+        self.window.recentre(pose[0, 3], pose[1, 3])
+        self._decay()
+
+    def _decay(self) -> None:
+        decay = self.config.decay_time
+        if decay <= 0:
+            return
+        before = self.now - decay
+        w = self.window
+        stale = w["semantic_stamp"] < before
+        w["semantic"][stale] = UNKNOWN
+        gone = (w["elevation_stamp"] < before) & (w["count"] > 0)
+        if gone.any():
+            for name, (_, fill) in ElevationStats.LAYERS.items():
+                if name != "elevation_stamp":
+                    w[name][gone] = fill
+            self._terms = None
+
+    def update_scan(self, points: np.ndarray, stamp_ns: int, odom_T_base: np.ndarray) -> ScanSummary:
+        """Add a LiDAR scan: (N, 3+) points in the lidar frame (x, y, z first), seen from odom_T_base."""
+        points = np.asarray(points)
+        if points.ndim != 2 or points.shape[1] < 3:
+            raise InputRejected("points_shape", f"points must be (N, 3+), got shape {points.shape}")
+        self._begin(stamp_ns, self._last_scan_ns, "scan", odom_T_base)
+        self._last_scan_ns = int(stamp_ns)
+        bx, by, bz, non_finite = filter_points(points, self.base_T_lidar, self.point_filter)
+        x, y, z = transform_points(np.asarray(odom_T_base, np.float64), bx, by, bz)
+        geometry = self.window.geometry
+        row, col = geometry.cell_of(x, y)
+        inside = (row >= 0) & (row < geometry.rows) & (col >= 0) & (col < geometry.cols)
+        flat = (row[inside] * geometry.cols + col[inside]).astype(np.int64)
+        before = self.now - self.config.decay_time if self.config.decay_time > 0 else -np.inf
+        ElevationStats.merge(self.window.layers, flat, z[inside], stamp_ns * 1e-9, before)
+        self._terms = None
+        return ScanSummary(received=len(points), kept=int(bx.size), in_window=int(flat.size), non_finite=non_finite)
+
+    def update_mask(self, mask: np.ndarray, stamp_ns: int, odom_T_base: np.ndarray) -> int:
+        """Add a group mask (HxW uint8 group ids, the camera's size) seen from odom_T_base;
+        returns the number of cells it gave a cost."""
+        mask = np.asarray(mask)
+        camera = self.camera
+        if mask.shape != (camera.height, camera.width):
+            size = f"{mask.shape[1]}x{mask.shape[0]}" if mask.ndim == 2 else f"of shape {mask.shape}"
+            raise InputRejected("mask_size", f"mask is {size}, the camera {camera.width}x{camera.height}")
+        if mask.dtype != np.uint8:
+            raise InputRejected("mask_type", f"mask must be uint8 group ids, got {mask.dtype}")
+        self._begin(stamp_ns, self._last_mask_ns, "mask", odom_T_base)
+        self._last_mask_ns = int(stamp_ns)
+        pose = np.asarray(odom_T_base, np.float64)
+        if self.config.projection == "elevation":
+            groups, in_view = self.projector.on_surface(mask, self.window.geometry, pose, self.surface_heights())
+        else:
+            groups, in_view = self.projector.flat(mask, self.window.geometry, pose)
+        cost = self.cost_table[groups]
+        cost[groups == NOT_SEEN] = UNKNOWN
+        known = in_view & (cost >= 0)
+        semantic, stamps = self.window["semantic"], self.window["semantic_stamp"]
+        semantic[known] = cost[known]
+        stamps[known] = stamp_ns * 1e-9
+        unseen_cost = self.config.unseen_in_view_cost
+        if unseen_cost is not None:
+            unseen = in_view & ~known
+            semantic[unseen] = unseen_cost
+            stamps[unseen] = stamp_ns * 1e-9 if unseen_cost != UNKNOWN else -np.inf
+        return int(np.count_nonzero(known))
+
+    def reset(self, stamp_ns: int = 0) -> None:
+        """Forget every observation (after an odometry jump: they are in the old frame); the empty
+        map is stamped `stamp_ns` (when it was known to be empty)."""
+        self.window.clear()
+        self._terms = None
+        self._last_mask_ns = self._last_scan_ns = -1
+        self.stamp_ns = int(stamp_ns)
+
+    # -- outputs -----------------------------------------------------------------------------------
+    def elevation_terms(self) -> TerrainTerms:
+        """Slope, step, roughness and elevation cost of the window (cached until the next scan)."""
+        if self._terms is None:
+            w = self.window
+            self._terms = terrain_terms(w["count"], w["mean"], w["m2"], w["zmin"], w["zmax"], w["count"] > 0,
+                                        self.config.resolution, self.terrain, self.config.neighbourhood,
+                                        int(round(self.config.obstacle_radius / self.config.resolution)),
+                                        self.config.height_noise)
+        return self._terms
+
+    def layer(self, name: str = "fused") -> np.ndarray:
+        """int8 cost layer (rows x cols): 'fused', 'semantic' or 'elevation'."""
+        if name == "semantic":
+            return self.window["semantic"].copy()
+        if name == "elevation":
+            return self.elevation_terms().cost.copy()
+        if name == "fused":
+            return fuse(self.window["semantic"], self.elevation_terms().cost)
+        raise ValueError(f"unknown layer {name!r}; use one of {', '.join(LAYER_NAMES)}")
+
+    def grid(self, name: str = "fused") -> CostGrid:
+        g = self.window.geometry
+        return CostGrid(self.layer(name), g.resolution, g.origin_x, g.origin_y, self.config.frame, self.stamp_ns)
+
+    def age(self, name: str = "semantic") -> np.ndarray:
+        """Seconds since each cell's last observation ('semantic' or 'elevation'), inf if never."""
+        stamps = self.window["semantic_stamp" if name == "semantic" else "elevation_stamp"]
+        return self.now - stamps
+
+    def heights(self) -> np.ndarray:
+        """Mean height per cell (odom z), NaN where no return fell."""
+        w = self.window
+        return np.where(w["count"] > 0, w["mean"], np.nan)
+
+    def surface_heights(self) -> np.ndarray:
+        """Heights to project masks onto: measured cells as they are, gaps between LiDAR rings filled
+        with the mean of the measured cells within `surface_fill_radius` (NaN beyond: the flat plane)."""
+        w = self.window
+        known = (w["count"] > 0).astype(np.float32)
+        radius = int(round(self.config.surface_fill_radius / self.config.resolution))
+        if radius <= 0:
+            return self.heights()
+        k = 2 * radius + 1
+        weights = cv2.boxFilter(known, -1, (k, k), normalize=False, borderType=cv2.BORDER_CONSTANT)
+        sums = cv2.boxFilter((w["mean"] * known).astype(np.float32), -1, (k, k), normalize=False,
+                             borderType=cv2.BORDER_CONSTANT)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            filled = np.where(weights > 0.5, sums / weights, np.nan)
+        return np.where(known > 0, w["mean"], filled)

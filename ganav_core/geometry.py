@@ -1,0 +1,165 @@
+"""Camera model, sensor mounts and the analytic ground-plane homography (no ROS).
+
+Frames (REP-103/105): `base_link` sits on the ground under the robot centre, x forward, y left,
+z up; `camera_optical` has z forward, x right, y down; `lidar` is a body frame. Mount rotations
+are Rz(yaw) Ry(pitch) Rx(roll); a positive camera `pitch_down_deg` turns the view towards the
+ground. Pixel centres are at integer coordinates (OpenCV), as in CameraInfo's K.
+
+The ground plane is base_link's z = 0 plane. A ground point (X, Y) reaches pixel
+`H @ (X, Y, 1)` with `H = K [r1 r2 t]`, where r1, r2, t are the first two columns and the
+translation of the optical-from-base transform; pixels above the horizon have no ground point.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from .errors import GanavError
+from .robots import CameraMount, CameraSpec, LidarMount
+
+# Optical axes (x right, y down, z forward) as columns in a body frame (x forward, y left, z up).
+BODY_FROM_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+
+
+@dataclass(frozen=True)
+class CameraModel:
+    """A pinhole camera without distortion: image size and K."""
+
+    width: int
+    height: int
+    fx: float
+    fy: float
+    cx: float
+    cy: float
+
+    def __post_init__(self) -> None:
+        if self.width <= 0 or self.height <= 0:
+            raise GanavError(f"camera size {self.width}x{self.height} must be positive")
+        values = (self.fx, self.fy, self.cx, self.cy)
+        if not all(math.isfinite(v) for v in values) or self.fx <= 0 or self.fy <= 0:
+            raise GanavError(f"camera intrinsics fx={self.fx}, fy={self.fy}, cx={self.cx}, cy={self.cy} are not valid")
+
+    @classmethod
+    def from_k(cls, k: Sequence[float], width: int, height: int) -> "CameraModel":
+        """From CameraInfo's row-major 3x3 K and image size (skew is not supported)."""
+        k = np.asarray(k, np.float64).reshape(-1)
+        if k.size != 9:
+            raise GanavError(f"K must have 9 values, got {k.size}")
+        if abs(k[1]) > 1e-9 or abs(k[3]) > 1e-9 or abs(k[6]) > 1e-9 or abs(k[7]) > 1e-9 or abs(k[8] - 1.0) > 1e-9:
+            raise GanavError("K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]")
+        return cls(int(width), int(height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
+
+    @classmethod
+    def from_spec(cls, spec: CameraSpec) -> "CameraModel":
+        """From a robot profile's camera: square pixels, principal point at the image centre."""
+        fx = (spec.width / 2.0) / math.tan(math.radians(spec.horizontal_fov_deg) / 2.0)
+        return cls(spec.width, spec.height, fx, fx, (spec.width - 1) / 2.0, (spec.height - 1) / 2.0)
+
+    @property
+    def K(self) -> np.ndarray:
+        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
+
+    def project(self, points_optical: np.ndarray) -> np.ndarray:
+        """(N, 2) pixel coordinates (u, v) of (N, 3) optical-frame points with z > 0."""
+        p = np.asarray(points_optical, np.float64)
+        return np.stack([self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy], 1)
+
+
+def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
+    """Rz(yaw) @ Ry(pitch) @ Rx(roll)."""
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    return rz @ ry @ rx
+
+
+def rigid(rotation: np.ndarray, translation) -> np.ndarray:
+    """A 4x4 homogeneous transform."""
+    out = np.eye(4)
+    out[:3, :3] = rotation
+    out[:3, 3] = translation
+    return out
+
+
+def invert_rigid(matrix: np.ndarray) -> np.ndarray:
+    r = matrix[:3, :3]
+    return rigid(r.T, -r.T @ matrix[:3, 3])
+
+
+def rotation_from_quaternion(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """3x3 rotation of a (normalised here) quaternion."""
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if not n > 0 or not math.isfinite(n):
+        raise GanavError("quaternion has zero or non-finite norm")
+    x, y, z, w = x / n, y / n, z / n, w / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def pose_matrix(position: Sequence[float], quaternion: Sequence[float]) -> np.ndarray:
+    """4x4 transform from a position (x, y, z) and quaternion (x, y, z, w)."""
+    return rigid(rotation_from_quaternion(*quaternion), position)
+
+
+def planar_pose_matrix(x: float, y: float, yaw: float, z: float = 0.0) -> np.ndarray:
+    return rigid(rotation_rpy(0.0, 0.0, yaw), [x, y, z])
+
+
+def base_from_camera(mount: CameraMount) -> np.ndarray:
+    """4x4 transform of camera_optical in base_link."""
+    body = rotation_rpy(mount.roll_rad, mount.pitch_down_rad, mount.yaw_rad)
+    return rigid(body @ BODY_FROM_OPTICAL, [mount.x, mount.y, mount.height])
+
+
+def base_from_lidar(mount: LidarMount) -> np.ndarray:
+    """4x4 transform of the lidar frame in base_link."""
+    rotation = rotation_rpy(math.radians(mount.roll_deg), math.radians(mount.pitch_deg), math.radians(mount.yaw_deg))
+    return rigid(rotation, [mount.x, mount.y, mount.z])
+
+
+def ground_to_image(camera: CameraModel, base_T_camera: np.ndarray) -> np.ndarray:
+    """3x3 homography from base_link ground points (X, Y, 1) to homogeneous pixels (unnormalised)."""
+    camera_T_base = invert_rigid(base_T_camera)
+    columns = np.stack([camera_T_base[:3, 0], camera_T_base[:3, 1], camera_T_base[:3, 3]], 1)
+    return camera.K @ columns
+
+
+def image_to_ground(camera: CameraModel, base_T_camera: np.ndarray) -> np.ndarray:
+    """3x3 homography from pixels (u, v, 1) to base_link ground points (valid below the horizon only)."""
+    h = np.linalg.inv(ground_to_image(camera, base_T_camera))
+    return h / h[2, 2] if abs(h[2, 2]) > 1e-12 else h
+
+
+def pixel_rays(camera: CameraModel, base_T_camera: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(3, ...) ray directions in base_link of pixels (not normalised)."""
+    u, v = np.asarray(u, np.float64), np.asarray(v, np.float64)
+    optical = np.stack([(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, np.ones_like(u)], 0)
+    r = base_T_camera[:3, :3]
+    return np.tensordot(r, optical, axes=1)
+
+
+def ground_pixel_mask(camera: CameraModel, base_T_camera: np.ndarray, max_range: float) -> np.ndarray:
+    """HxW bool: pixels whose ray meets the ground in front of the camera within `max_range`
+    (horizontal distance from the camera). Everything else is never projected."""
+    v, u = np.mgrid[0:camera.height, 0:camera.width]
+    rays = pixel_rays(camera, base_T_camera, u, v)
+    height = base_T_camera[2, 3]
+    down = rays[2] < -1e-12
+    t = np.where(down, -height / np.where(down, rays[2], -1.0), np.inf)
+    reach = t * np.hypot(rays[0], rays[1])
+    return down & (reach <= max_range)
+
+
+def horizon_line(camera: CameraModel, base_T_camera: np.ndarray) -> np.ndarray:
+    """(a, b, c) of the image horizon a u + b v + c = 0; a u + b v + c < 0 below it (ground side)."""
+    # A pixel ray d = R K^-1 (u, v, 1) is horizontal when d_z = 0: the third row of R K^-1.
+    line = base_T_camera[2, :3] @ np.linalg.inv(camera.K)
+    return line / max(np.linalg.norm(line[:2]), 1e-12)

@@ -1,0 +1,199 @@
+"""LiDAR elevation cost against scenes with known geometry, scanned by an analytic ray caster
+(flat ground, a ramp, axis-aligned boxes) written here, independent of the simulator."""
+import math
+
+import numpy as np
+import pytest
+
+from ganav_core.costmap import Costmap, CostmapConfig, TerrainCosts
+from ganav_core.geometry import base_from_lidar, planar_pose_matrix
+from ganav_core.robots import load_robot, load_robot_section
+
+JACKAL = load_robot("jackal")
+HUSKY = load_robot("husky")
+
+
+def cast(odom_T_lidar, boxes=(), ramp=None, beams=16, azimuth_step_deg=0.5, max_range=30.0):
+    """(N, 3) lidar-frame returns of a 16-beam +-15 degree scanner. Ground z = 0, or with
+    `ramp=(x0, angle)` z = tan(angle) (x - x0) beyond x0; boxes are (x0, x1, y0, y1, height)."""
+    elevation = np.radians(np.linspace(-15.0, 15.0, beams))
+    azimuth = np.radians(np.arange(0.0, 360.0, azimuth_step_deg))
+    az, el = np.meshgrid(azimuth, elevation, indexing="ij")
+    local = np.stack([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)], -1).reshape(-1, 3)
+    d = local @ odom_T_lidar[:3, :3].T
+    o = odom_T_lidar[:3, 3]
+    t = np.full(len(d), np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        flat = np.where(d[:, 2] < 0, -o[2] / d[:, 2], np.inf)
+        if ramp is not None:
+            x0, angle = ramp
+            n = np.array([-math.tan(angle), 0.0, 1.0])
+            on_ramp = (n @ np.array([x0, 0.0, 0.0]) - n @ o) / (d @ n)
+            ok = (on_ramp > 0) & (o[0] + on_ramp * d[:, 0] >= x0)
+            t = np.where(ok, on_ramp, t)
+            flat = np.where(o[0] + flat * d[:, 0] < x0, flat, np.inf)
+        t = np.minimum(t, flat)
+        for x_lo, x_hi, y_lo, y_hi, height in boxes:
+            lo = (np.array([x_lo, y_lo, 0.0]) - o) / d
+            hi = (np.array([x_hi, y_hi, height]) - o) / d
+            near = np.minimum(lo, hi).max(1)
+            far = np.maximum(lo, hi).min(1)
+            hit = (far >= np.maximum(near, 0.0)) & (near > 0)
+            t = np.where(hit, np.minimum(t, near), t)
+    keep = t <= max_range
+    return (local[keep] * t[keep, None]).astype(np.float32)
+
+
+def scan_from(costmap, robot, poses, **scene):
+    stamp = 1_000_000_000
+    for x, y, yaw in poses:
+        odom_T_base = planar_pose_matrix(x, y, yaw)
+        points = cast(odom_T_base @ base_from_lidar(robot.lidar_mount), **scene)
+        costmap.update_scan(points, stamp, odom_T_base)
+        stamp += 100_000_000
+    return costmap
+
+
+def footprint_cells(costmap, x_lo, x_hi, y_lo, y_hi):
+    """Bool grid of the cells whose square overlaps the box footprint."""
+    g = costmap.window.geometry
+    cx, cy = g.cell_centres()
+    half = g.resolution / 2 - 1e-6  # cells that only touch an edge do not overlap
+    return (cx + half > x_lo) & (cx - half < x_hi) & (cy + half > y_lo) & (cy - half < y_hi)
+
+
+def dilate(mask):
+    out = mask.copy()
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            out |= np.roll(np.roll(mask, dr, 0), dc, 1)
+    return out
+
+
+BOX = (2.75, 3.35, 0.35, 1.05, 0.3)  # x0, x1, y0, y1, height: a 0.3 m box, its top below the LiDAR
+AROUND_BOX = [(0.5, 0.7, 0.0), (1.8, 0.7, 0.0), (4.4, 0.7, math.pi), (6.0, 0.7, math.pi), (3.05, -0.8, math.pi / 2),
+              (3.05, -2.0, math.pi / 2), (3.05, 2.2, -math.pi / 2), (3.05, 3.5, -math.pi / 2)]
+
+
+def test_a_box_is_lethal_exactly_over_its_footprint_and_nowhere_else():
+    costmap = scan_from(Costmap(CostmapConfig(), robot=JACKAL), JACKAL, AROUND_BOX, boxes=[BOX])
+    cost = costmap.layer("elevation")
+    lethal = cost == 100
+    box = footprint_cells(costmap, *BOX[:4])
+    seen_box = box & (cost >= 0)
+    heights = costmap.heights()
+    top = box & (heights > BOX[4] - 0.02)  # cells whose returns all came from the top face
+    assert seen_box.sum() >= 0.9 * box.sum() and top.sum() >= 8
+    assert lethal[seen_box].all()  # faces and top alike
+    assert not (lethal & ~dilate(box)).any()
+    assert (cost >= 0).sum() > 20 * box.sum()  # plenty of ground around was seen and judged passable
+    assert np.median(cost[(cost >= 0) & ~dilate(box)]) <= 5
+
+
+def test_a_box_wider_than_the_obstacle_radius_stays_lethal_at_its_rim():
+    wide = (2.5, 4.5, -1.0, 1.5, 0.3)
+    poses = [(0.8, 0.0, 0.0), (6.2, 0.0, math.pi), (3.5, -2.7, math.pi / 2), (3.5, 3.2, -math.pi / 2)]
+    costmap = scan_from(Costmap(CostmapConfig(), robot=JACKAL), JACKAL, poses, boxes=[wide])
+    cost = costmap.layer("elevation")
+    box = footprint_cells(costmap, *wide[:4])
+    rim = box & ~footprint_cells(costmap, wide[0] + 0.1, wide[1] - 0.1, wide[2] + 0.1, wide[3] - 0.1)
+    seen_rim = rim & (cost >= 0)
+    assert seen_rim.sum() > 0.5 * rim.sum()
+    w = costmap.window
+    face = seen_rim & (w["zmax"] - w["zmin"] > 0.2)  # cells whose returns run up the face
+    assert face.sum() > 30 and (cost[face] == 100).all()
+    assert (cost[seen_rim] == 100).mean() > 0.85  # the others saw only the top, no drop beside it
+    assert not ((cost == 100) & ~dilate(box)).any()
+
+
+@pytest.mark.parametrize("angle", [0.2, 0.45])
+def test_a_slope_under_the_limit_is_costed_by_its_angle_and_never_lethal(angle):
+    terrain = TerrainCosts(max_point_height_m=5.0)
+    poses = [(0.0, y, 0.0) for y in (-1.0, 0.0, 1.0)] + [(1.0, y, 0.0) for y in (-0.5, 0.5)]
+    costmap = scan_from(Costmap(CostmapConfig(), robot=JACKAL, terrain=terrain), JACKAL, poses, ramp=(2.0, angle))
+    terms = costmap.elevation_terms()
+    cost = terms.cost
+    cx, cy = costmap.window.geometry.cell_centres()
+    on_ramp = (cost >= 0) & (cx > 2.3) & (cx < 7.0)
+    assert on_ramp.sum() > 300
+    assert not (cost == 100).any()
+    assert abs(np.median(terms.slope[on_ramp]) - angle) < 0.03
+    assert np.percentile(terms.step[on_ramp], 95) < 0.3 * terrain.step_critical_m
+    expected = 99 * terrain.weights[0] * angle / terrain.slope_critical_rad
+    assert abs(np.median(cost[on_ramp]) - expected) <= 6
+
+
+def test_a_slope_over_the_limit_is_lethal():
+    terrain = TerrainCosts(max_point_height_m=5.0)
+    poses = [(0.0, y, 0.0) for y in (-0.5, 0.0, 0.5)]
+    costmap = scan_from(Costmap(CostmapConfig(), robot=JACKAL, terrain=terrain), JACKAL, poses, ramp=(2.5, 1.2))
+    cost = costmap.layer("elevation")
+    cx, cy = costmap.window.geometry.cell_centres()
+    ramp = (cost >= 0) & (cx > 2.7)
+    flat = (cost >= 0) & (cx < 2.3)
+    assert ramp.sum() > 20 and flat.sum() > 300
+    assert (cost[ramp] == 100).mean() > 0.9
+    assert not (cost[flat] == 100).any()
+
+
+def test_a_jackal_is_stopped_by_a_step_a_husky_drives_over():
+    jackal_costs = load_robot_section("jackal", TerrainCosts, "costmap")
+    husky_costs = load_robot_section("husky", TerrainCosts, "costmap")
+    kerb = (2.75, 3.35, 0.35, 1.05, 0.12)  # the recipe's critical step: a Jackal's is lower, a Husky's higher
+    assert jackal_costs.step_critical_m + 0.02 < kerb[4] < husky_costs.step_critical_m  # 0.02: the noise band
+    # A Husky's LiDAR sits higher: its nearest ring lands 3.4 m out, so it scans from further too.
+    poses = AROUND_BOX + [(3.05 + 3.8 * math.cos(a), 0.7 + 3.8 * math.sin(a), a + math.pi)
+                          for a in np.radians(np.arange(0, 360, 30))]
+    results = {}
+    for robot in (JACKAL, HUSKY):
+        costmap = scan_from(Costmap(CostmapConfig(robot=robot.name), robot=robot), robot, poses, boxes=[kerb])
+        cost = costmap.layer("elevation")
+        # Kerb cells whose returns reach its full height (edge cells may show only part of a face).
+        full = footprint_cells(costmap, *kerb[:4]) & (costmap.window["zmax"] > kerb[4] - 0.01)
+        results[robot.name] = (cost, full)
+    cost, kerb_cells = results["jackal"]
+    assert kerb_cells.sum() >= 10
+    assert (cost[kerb_cells] == 100).all()
+    cost, kerb_cells = results["husky"]
+    assert kerb_cells.sum() >= 10
+    assert not (cost == 100).any()
+    assert np.median(cost[kerb_cells]) >= 15  # a 0.12 m step still costs a Husky something
+
+
+def test_nan_empty_far_and_own_body_points_are_discarded():
+    costmap = Costmap(CostmapConfig(), robot=JACKAL)
+    lidar_T_base = np.linalg.inv(base_from_lidar(JACKAL.lidar_mount))
+    on_body = (lidar_T_base @ np.array([0.2, 0.1, 0.3, 1.0]))[:3]  # a point on the chassis
+    ground = (lidar_T_base @ np.array([3.0, 1.0, 0.0, 1.0]))[:3]
+    points = np.array([[np.nan, 1.0, 0.0], [np.inf, 0.0, 0.0], [50.0, 0.0, -0.5], on_body, ground, [0.1, 0.1, 0.1]])
+    summary = costmap.update_scan(points, 1, np.eye(4))
+    assert (summary.received, summary.non_finite, summary.kept) == (6, 2, 1)
+    known = costmap.layer("elevation") >= 0
+    row, col = costmap.window.geometry.cell_of(3.0, 1.0)
+    assert known.sum() == 1 and known[row, col]
+    assert costmap.update_scan(np.zeros((0, 3), np.float32), 2, np.eye(4)).kept == 0
+    assert costmap.update_scan(np.full((100, 4), np.nan, np.float32), 3, np.eye(4)).non_finite == 100
+    assert (costmap.layer("elevation") >= 0).sum() == 1  # cells without returns stay unknown
+
+
+def test_cell_statistics_equal_numpy_over_all_scans_merged():
+    rng = np.random.default_rng(4)
+    costmap = Costmap(CostmapConfig(decay_time=0.0), robot=JACKAL)
+    all_points = []
+    for i in range(3):
+        xy = rng.uniform(2.0, 2.4, (500, 2))  # four cells
+        z = rng.normal(0.3 * i, 0.05, (500, 1))
+        world = np.hstack([xy, z])
+        lidar = (np.linalg.inv(base_from_lidar(JACKAL.lidar_mount)) @ np.c_[world, np.ones(500)].T).T[:, :3]
+        costmap.update_scan(lidar, 10 + i, np.eye(4))
+        all_points.append(world)
+    points = np.vstack(all_points)
+    w = costmap.window
+    rows, cols = w.geometry.cell_of(points[:, 0], points[:, 1])
+    for r, c in set(zip(rows.tolist(), cols.tolist())):
+        z = points[(rows == r) & (cols == c), 2]
+        assert w["count"][r, c] == z.size
+        assert w["mean"][r, c] == pytest.approx(z.mean(), abs=1e-9)
+        assert w["m2"][r, c] == pytest.approx(((z - z.mean()) ** 2).sum(), rel=1e-7)
+        assert w["zmin"][r, c] == pytest.approx(z.min(), abs=1e-6)
+        assert w["zmax"][r, c] == pytest.approx(z.max(), abs=1e-6)

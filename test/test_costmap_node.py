@@ -1,0 +1,284 @@
+"""costmap_node over real DDS (localhost only, a test-unique domain): bags replayed with their
+ground-truth group masks (the segmentation leg joins when its checkpoint ships), bad input,
+bad parameters. The node runs as a subprocess and is stopped at the end of each test."""
+import math
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+pytest.importorskip("rclpy")
+
+from ros_helpers import Peer, node_process, unique_domain, wait_for  # noqa: E402
+
+from ganav_core.bags import messages as m  # noqa: E402
+from ganav_core.bags.io import BagWriter, read_messages  # noqa: E402
+from ganav_core.costmap import fuse  # noqa: E402
+from ganav_core.robots import load_robot  # noqa: E402
+from ganav_core.sim import SimSession, make_world  # noqa: E402
+from ganav_core.sim.robot import RobotSimulator  # noqa: E402
+from ganav_core.sim.transforms import Pose2D  # noqa: E402
+from ganav_ros.nav_conversions import occupancy_grid_to_cost_grid  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLE_BAG = ROOT / "bags" / "sample_trail"
+PARAMS_FILE = ROOT / "params" / "costmap.yaml"
+INPUTS = ["/ganav/groups_gt", "/camera/camera_info", "/lidar/points", "/odom"]
+WATER, CONCRETE, DIRT = 5, 22, 0  # RUGD class ids
+
+
+def _started(proc, timeout=60.0):
+    lines = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if "cells of" in line:
+            return
+    raise AssertionError("costmap_node did not start:\n" + "".join(lines))
+
+
+def _replay_through_node(bag, tmp_path, monkeypatch, layers=(), **params):
+    """Replay the bag's inputs into costmap_node; (last costmap, last diagnostics values, last
+    diagnostics message), and the last grid of each of `layers` (topics) when asked."""
+    domain = unique_domain()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    from ganav_ros.diagnostics import diagnostics_values
+    from ganav_ros.replay import replay
+
+    params = {"groups_topic": "/ganav/groups_gt", "diagnostics_rate": 4.0, **params}
+    with node_process("ganav_ros.costmap_node", params, domain, ["--ros-args", "--params-file", str(PARAMS_FILE)]) \
+            as proc:
+        _started(proc)
+        report = replay(bag, rate=1.0, topics=INPUTS, record=tmp_path / "rec",
+                        record_topics=["/ganav/costmap", "/diagnostics", *layers], progress=False, settle=1.5,
+                        wait=10.0)
+        assert proc.poll() is None
+    assert report.published["/ganav/groups_gt"] > 0
+    grids = [msg for topic, _, _, msg in read_messages(tmp_path / "rec", ["/ganav/costmap"])]
+    diagnostics = [msg for _, _, _, msg in read_messages(tmp_path / "rec", ["/diagnostics"])
+                   if msg.status and msg.status[0].name == "ganav/costmap_node"]
+    assert grids and diagnostics
+    result = occupancy_grid_to_cost_grid(grids[-1]), diagnostics_values(diagnostics[-1]), diagnostics[-1]
+    if layers:
+        last = {topic: occupancy_grid_to_cost_grid(msg) for topic, _, _, msg in read_messages(tmp_path / "rec", layers)}
+        return (*result, last)
+    return result
+
+
+def _level(diagnostic_array) -> int:
+    level = diagnostic_array.status[0].level  # bytes from rclpy, an int from rosbags
+    return level if isinstance(level, int) else level[0]
+
+
+def _classes_of_cells(world, grid):
+    rows, cols = np.mgrid[0:grid.shape[0], 0:grid.shape[1]]
+    x, y = grid.cell_to_world(rows, cols)
+    return world.class_at(x, y), x, y
+
+
+def test_sample_bag_costs_the_dirt_trail_as_rough_ground(tmp_path, monkeypatch):
+    grid, values, diagnostic = _replay_through_node(SAMPLE_BAG, tmp_path, monkeypatch)
+    last_input = max(t for _, _, t, _ in read_messages(SAMPLE_BAG, INPUTS[:3]))
+    assert grid.frame == "odom" and grid.shape == (200, 200) and grid.resolution == pytest.approx(0.1)
+    assert last_input - 0.2e9 <= grid.stamp_ns <= last_input  # stamped with the data, not the wall clock
+    assert _level(diagnostic) == 0, values
+    assert int(values["bad_messages"]) == 0 and int(values["processed"]) >= 50, values
+    world = make_world("trail", 1)  # the bag's world; odom starts equal to the world frame
+    route = world.route
+    rows, cols = grid.world_to_cell(route[:, 0], route[:, 1])
+    inside = grid.inside(rows, cols)
+    on_route = grid.data[rows[inside], cols[inside]]
+    robot_x, robot_y = grid.cell_to_world(grid.shape[0] // 2, grid.shape[1] // 2)
+    near = np.hypot(route[inside, 0] - robot_x, route[inside, 1] - robot_y)[on_route >= 0] < 7.0
+    on_route = on_route[on_route >= 0]
+    assert on_route.size > 40  # the trail ahead was seen
+    assert 15 <= np.median(on_route) <= 30  # rough (20) plus a little terrain cost
+    # Near the robot nothing on the trail is lethal; further out the flat homography (the paper's)
+    # lays the odd obstacle pixel on hilly ground.
+    assert near.sum() > 20 and not (on_route[near] == 100).any()
+    assert (on_route == 100).mean() < 0.1
+    classes, _, _ = _classes_of_cells(world, grid)
+    assert (grid.data[classes == DIRT] >= 0).sum() > 1000
+
+
+def _walkway_bag(path: Path, seconds: float = 1.5) -> tuple:
+    """A Jackal standing on the walkway of `walkway` seed 3, looking across grass at the pond."""
+    world = make_world("walkway", 3)
+    robot = load_robot("jackal")
+    x, y = world.route[611]
+    session = SimSession(world, robot, seed=3)
+    session.robot = RobotSimulator(world, robot, start=Pose2D(float(x), float(y), 0.7933))
+    _, classes = session.camera_frame()
+    groups = session.camera_groups(classes)
+    start = 1_700_000_000 * 10**9
+    with BagWriter(path) as bag:
+        for tick in range(int(seconds * 50)):
+            stamp = start + tick * 20_000_000
+            bag.write("/odom", m.ODOMETRY, m.odometry_msg(session.odometry(), stamp), stamp)
+            if tick % 5 == 0:
+                bag.write("/camera/camera_info", m.CAMERA_INFO, m.camera_info_msg(session.intrinsics, stamp,
+                                                                                   "camera_optical"), stamp)
+                bag.write("/ganav/groups_gt", m.IMAGE, m.image_msg(groups, stamp, "camera_optical", "mono8"), stamp)
+            if tick % 5 == 2:
+                cloud = m.pointcloud_msg(session.lidar_scan(), stamp, "lidar")
+                bag.write("/lidar/points", m.POINT_CLOUD2, cloud, stamp)
+    return world, session.pose
+
+
+def test_water_in_view_is_lethal_and_the_walkway_near_zero(tmp_path, monkeypatch):
+    world, pose = _walkway_bag(tmp_path / "walkway")
+    layers = ["/ganav/semantic_cost", "/ganav/elevation_cost"]
+    grid, values, _, last = _replay_through_node(tmp_path / "walkway", tmp_path, monkeypatch, layers=layers,
+                                                 publish_layers=True)
+    assert int(values["bad_messages"]) == 0, values
+    semantic, elevation = last["/ganav/semantic_cost"], last["/ganav/elevation_cost"]
+    assert semantic.stamp_ns == elevation.stamp_ns == grid.stamp_ns
+    assert (grid.data == fuse(semantic.data, elevation.data)).all()  # the published map is their fusion
+    classes, x, y = _classes_of_cells(world, grid)
+    known = grid.data >= 0
+    distance = np.hypot(x - pose.x, y - pose.y)
+    water = (classes == WATER) & known
+    # The pond lies in a hollow that the flat homography (the paper's) does not model, so its far
+    # shore slides onto it: judge the near half away from the shoreline strictly, all of it loosely.
+    inner = cv2.erode((classes == WATER).astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool) & known
+    near = inner & (distance < 7.0)
+    assert water.sum() > 2000 and near.sum() > 500
+    assert (grid.data[near] == 100).mean() > 0.9
+    assert (grid.data[water] == 100).mean() > 0.7
+    walkway = (classes == CONCRETE) & known & (distance < 8.0)
+    assert walkway.sum() > 100
+    assert np.median(grid.data[walkway]) <= 10 and np.percentile(grid.data[walkway], 90) <= 20
+
+
+# -- bad input --------------------------------------------------------------------------------------
+def _stamp(msg, seconds):
+    msg.header.stamp.sec, msg.header.stamp.nanosec = int(seconds), int(round((seconds % 1) * 1e9))
+    return msg
+
+
+def _odom(seconds, x, y=0.0):
+    from nav_msgs.msg import Odometry
+
+    msg = _stamp(Odometry(), seconds)
+    msg.header.frame_id, msg.child_frame_id = "odom", "base_link"
+    msg.pose.pose.position.x, msg.pose.pose.position.y = float(x), float(y)
+    msg.pose.pose.orientation.w = 1.0
+    return msg
+
+
+def _cloud(seconds, points, names=("x", "y", "z")):
+    from sensor_msgs.msg import PointCloud2, PointField
+
+    points = np.asarray(points, np.float32).reshape(-1, len(names))
+    msg = _stamp(PointCloud2(), seconds)
+    msg.header.frame_id = "lidar"
+    msg.height, msg.width = 1, len(points)
+    msg.fields = [PointField(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate(names)]
+    msg.point_step, msg.row_step = 4 * len(names), 4 * len(names) * len(points)
+    msg.is_dense = False
+    msg.data = points.tobytes()
+    return msg
+
+
+def _mask(seconds, height=480, width=640, value=1):
+    from ganav_ros.conversions import mask_to_image
+
+    msg = mask_to_image(np.full((height, width), value, np.uint8))
+    return _stamp(msg, seconds)
+
+
+def _ground_ring(radius=3.0, count=400, height=-0.55):
+    a = np.linspace(0, 2 * math.pi, count, endpoint=False)
+    return np.stack([radius * np.cos(a), radius * np.sin(a), np.full(count, height)], 1)
+
+
+def test_bad_input_is_counted_never_crashes_and_a_jump_clears_the_map():
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import OccupancyGrid, Odometry
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import Image, PointCloud2
+
+    from ganav_ros.diagnostics import diagnostics_values
+
+    domain = unique_domain()
+    params = {"camera_info_topic": "", "diagnostics_rate": 5.0, "publish_rate": 20.0}
+    with node_process("ganav_ros.costmap_node", params, domain) as proc, Peer(domain) as peer:
+        _started(proc)
+        grids, diags = [], []
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        peer.node.create_subscription(OccupancyGrid, "/ganav/costmap", grids.append, latched)
+        peer.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 20)
+        odom = peer.node.create_publisher(Odometry, "/odom", 50)
+        cloud = peer.node.create_publisher(PointCloud2, "/lidar/points", 10)
+        mask = peer.node.create_publisher(Image, "/ganav/groups", 10)
+        assert wait_for(lambda: min(p.get_subscription_count() for p in (odom, cloud, mask)) > 0, 10)
+        time.sleep(1.0)
+
+        def values():
+            return diagnostics_values(diags[-1]) if diags else {}
+
+        def send(pub, msg, pause=0.15):
+            pub.publish(msg)
+            time.sleep(pause)
+
+        t = 100.0
+        for i in range(5):
+            send(odom, _odom(t + 0.02 * i, 0.0), 0.02)
+        send(cloud, _cloud(t + 0.05, _ground_ring()))
+        send(mask, _mask(t + 0.06))
+        assert wait_for(lambda: grids and (np.frombuffer(bytes(grids[-1].data), np.int8) >= 0).sum() > 500, 10)
+        before = grids[-1]
+        assert before.header.stamp.sec == 100
+        bad = [
+            (cloud, _cloud(t + 0.07, _ground_ring()[:, :2], names=("x", "y"))),  # no z field
+            (cloud, _cloud(t + 0.07, np.full((50, 3), np.nan))),  # all NaN
+            (cloud, _cloud(t + 0.07, np.zeros((0, 3)))),  # empty
+            (mask, _mask(t + 0.07, 240, 320)),  # not the camera's size
+            (mask, _mask(t + 0.01)),  # older than the last mask
+            (odom, _odom(t + 0.01, 0.0)),  # older than the last pose
+        ]
+        for pub, msg in bad:
+            send(pub, msg)
+        expected = {"bad.cloud.fields": 1, "bad.cloud.empty": 2, "bad.mask.mask_size": 1,
+                    "bad.mask.out_of_order": 1, "bad.odom.out_of_order": 1}
+        got = lambda: {k: int(v) for k, v in values().items() if k.startswith("bad.")}  # noqa: E731
+        assert wait_for(lambda: got() == expected, 5), got()
+        assert any(_level(d) == 1 and "malformed" in d.status[0].message for d in diags)  # WARN, not a crash
+        count = len(grids)
+        send(odom, _odom(t + 0.2, 25.0), 0.5)  # 25 m in 0.1 s: a jump
+        assert wait_for(lambda: got().get("bad.odom.jump") == 1, 5), got()
+        assert wait_for(lambda: len(grids) > count, 5)
+        cleared = np.frombuffer(bytes(grids[-1].data), np.int8)
+        assert (cleared >= 0).sum() == 0  # nothing from the old frame is presented after the jump
+        assert (grids[-1].header.stamp.sec, grids[-1].header.stamp.nanosec) == (100, 200_000_000)
+        send(odom, _odom(t + 0.22, 25.0), 0.02)
+        send(cloud, _cloud(t + 0.21, _ground_ring()))
+        assert wait_for(lambda: (np.frombuffer(bytes(grids[-1].data), np.int8) >= 0).sum() > 100, 5)
+        assert grids[-1].info.origin.position.x > 10.0  # rebuilt round the new position
+        assert proc.poll() is None
+        assert int(values()["odom_jumps"]) == 1 and int(values()["non_finite_points"]) == 0
+
+
+def test_bad_parameters_stop_the_node_with_one_line():
+    domain = unique_domain()
+    with node_process("ganav_ros.costmap_node", {"costmap.projection": "sphere"}, domain) as proc:
+        out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2
+    assert out.strip().splitlines()[-1] == ("costmap_node: error: costmap_node.costmap.projection: 'sphere' is not "
+                                            "allowed; use one of 'flat', 'elevation'")
+    with node_process("ganav_ros.costmap_node", {"costmap.robot": "rover"}, domain) as proc:
+        out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 2 and "unknown robot 'rover'" in out.strip().splitlines()[-1]
+
+
+def test_the_parameter_file_matches_the_defaults():
+    from ganav_core.config import load_config_file
+    from ganav_ros.costmap_node import CostmapNodeConfig
+
+    assert load_config_file(CostmapNodeConfig, PARAMS_FILE, "costmap_node") == CostmapNodeConfig()
