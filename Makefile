@@ -22,7 +22,7 @@ $(BIN)/.installed: setup.py
 venv: $(BIN)/.installed
 
 demo: venv
-	$(BIN)/ganav model-info
+	$(BIN)/ganav-ros demo
 
 test: venv
 	$(BIN)/python -m pytest -q

@@ -30,6 +30,17 @@ def _launch(args) -> int:
     return launch(args.robot, args.sim, args.seed, args.params)
 
 
+def _demo(args) -> int:
+    from pathlib import Path
+
+    from .demo import print_summary, run_demo
+
+    summary = run_demo(args.out, args.scenario, args.seed, args.robot, args.goal_fraction,
+                       wall_time_limit=args.time_limit, checkpoint=args.checkpoint)
+    print_summary(summary, Path(args.out))
+    return 0 if summary.reached else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ganav-ros", description="GA-Nav ROS 2 tools")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -53,6 +64,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=1, help="world seed for --sim (default 1)")
     p.add_argument("--params", nargs="+", default=[], metavar="FILE", help="extra ROS parameter files for every node")
     p.set_defaults(func=_launch)
+    p = sub.add_parser("demo", help="the stack closed-loop on a synthetic world, recorded, with a summary")
+    p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")
+    p.add_argument("--scenario", default="walkway", choices=["walkway", "trail", "dirt_road", "off_road"])
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--robot", default="jackal")
+    p.add_argument("--goal-fraction", type=float, default=0.5,
+                   help="goal at this fraction of the expert route (default 0.5; 1 = the world's goal)")
+    p.add_argument("--time-limit", type=float, default=900.0, help="wall seconds before giving up (default 900)")
+    p.add_argument("--checkpoint", help="segmentation checkpoint (default: the shipped one)")
+    p.set_defaults(func=_demo)
     return parser
 
 

@@ -107,6 +107,8 @@ def _build_node_class():
                         self.get_logger().warning(f"dropping malformed image ({exc}); further ones are counted "
                                                   "on /diagnostics")
                 except Exception as exc:  # never let one frame kill the node
+                    if not self._running or not self.context.ok():
+                        return  # shutting down: the publisher went away under us
                     if self.health.on_bad("processing", str(exc)):
                         self.get_logger().error(f"frame failed: {type(exc).__name__}: {exc}")
 
