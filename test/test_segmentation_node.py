@@ -113,25 +113,39 @@ def test_overload_keeps_the_newest_frame_and_counts_drops(checkpoint):
 
         listener = _Listener(peer)
         pub = peer.node.create_publisher(Image, "/camera/image_raw", 10)
+        stamp = lambda: peer.node.get_clock().now().nanoseconds  # noqa: E731
         assert wait_for(lambda: pub.get_subscription_count() > 0, 10)
-        time.sleep(1.0)  # let discovery settle on the node's side too
+        # Warm up until frames arrive (DDS may lose the first ones while discovery settles), then count
+        # everything from a quiet baseline.
+        while not wait_for(lambda: int(listener.last_values().get("processed", 0)) > 0, 1.0):
+            pub.publish(_image(frame, stamp()))
+        time.sleep(1.0)
+        base = listener.last_values()
+        masks_before = len(listener.masks)
         sent = 0
         start = time.monotonic()
         while time.monotonic() - start < 4.0:  # 30 Hz
-            pub.publish(_image(frame, peer.node.get_clock().now().nanoseconds))
+            pub.publish(_image(frame, stamp()))
             sent += 1
             time.sleep(max(0.0, start + sent / 30.0 - time.monotonic()))
-        # A loss at the very end cannot show as a sequence gap: allow one.
-        seen = lambda v: int(v.get("received", 0)) + int(v.get("lost", 0))  # noqa: E731
-        ok = wait_for(lambda: sent - seen(listener.last_values()) in (0, 1), 5)
-        assert ok, (sent, listener.last_values())
+        delta = lambda key: int(listener.last_values().get(key, 0)) - int(base.get(key, 0))  # noqa: E731
+        # Slow frames after the burst reveal losses at its very end (a lost frame shows as a sequence gap
+        # only once a later one arrives; under load even one of these may be lost).
+        ok = False
+        for _ in range(10):
+            time.sleep(0.5)
+            pub.publish(_image(frame, stamp()))
+            sent += 1
+            if wait_for(lambda: delta("received") + delta("lost") == sent, 1.5):
+                ok = wait_for(lambda: delta("processed") == len(listener.masks) - masks_before, 5)
+                break
         time.sleep(0.5)
         values = listener.last_values()
-    received, processed, dropped = int(values["received"]), int(values["processed"]), int(values["dropped"])
-    assert processed == len(listener.masks)
-    assert processed < sent  # the node cannot keep up with 30 Hz here...
+        assert ok, (sent, base, values)
+    received, processed, dropped, lost = (delta(k) for k in ("received", "processed", "dropped", "lost"))
+    assert processed < sent - 10  # the node cannot keep up with 30 Hz here...
     # ...and every frame it did not segment is counted: replaced while waiting, or lost before arrival.
-    assert received - processed - dropped in (0, 1) and sent - received - int(values["lost"]) in (0, 1)
+    assert received == processed + dropped and received + lost == sent
     inference = float(values["inference.median_ms"])
     assert float(values["end_to_end.median_ms"]) < 2.5 * inference + 20.0  # no queue builds up
 

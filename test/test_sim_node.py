@@ -55,6 +55,6 @@ def test_sim_node_publishes_on_sim_time_and_follows_cmd_vel():
     expected_k = camera_intrinsics(load_robot("jackal").camera.__class__(width=160, height=120)).K
     assert np.allclose(np.asarray(info.k).reshape(3, 3), expected_k)
     assert got["points"] and got["points"][-1].width > 100 and got["gt"][-1].encoding == "mono8"
-    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in got["image"]]
-    steps = np.diff(stamps) / 0.1  # 10 Hz in simulated time (best effort may lose one under load)
-    assert np.allclose(steps, np.round(steps), atol=1e-5) and np.median(steps) == 1
+    stamps = np.array([m.header.stamp.sec * 10**9 + m.header.stamp.nanosec for m in got["image"]])
+    steps = np.diff(stamps)  # 10 Hz in simulated time (best effort may lose a frame under load)
+    assert np.all(steps % 100_000_000 == 0) and np.median(steps) == 100_000_000
