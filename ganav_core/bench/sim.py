@@ -27,6 +27,8 @@ def add_arguments(p) -> None:
     p.add_argument("--frames", type=int, default=15, help="frames and scans timed per scenario (default 15)")
     p.add_argument("--width", type=int, default=640)
     p.add_argument("--height", type=int, default=480)
+    p.add_argument("--runs", type=int, default=1,
+                   help="timed passes over the poses (default 1); several show how much a busy machine varies")
 
 
 def _one_thread() -> None:
@@ -55,8 +57,8 @@ def run(args) -> int:
     from ..sim.preview import pose_on_route
     from ..sim.scenarios import make_world
 
-    if args.frames <= 0 or args.width < 16 or args.height < 16:
-        raise GanavError("bench sim: --frames must be positive and the image at least 16x16")
+    if args.frames <= 0 or args.runs <= 0 or args.width < 16 or args.height < 16:
+        raise GanavError("bench sim: --frames and --runs must be positive and the image at least 16x16")
     _one_thread()
     profile = load_robot(args.robot)
     spec = CameraSpec(width=args.width, height=args.height, horizontal_fov_deg=profile.camera.horizontal_fov_deg)
@@ -72,25 +74,32 @@ def run(args) -> int:
         lidar.scan(poses[0])
         timing = {"camera_wall": [], "camera_cpu": [], "lidar_wall": [], "lidar_cpu": []}
         points = []
-        for pose in poses:
-            w0, c0 = time.perf_counter(), time.process_time()
-            camera.render(pose)
-            w1, c1 = time.perf_counter(), time.process_time()
-            points.append(len(lidar.scan(pose)))
-            w2, c2 = time.perf_counter(), time.process_time()
-            timing["camera_wall"].append(w1 - w0)
-            timing["camera_cpu"].append(c1 - c0)
-            timing["lidar_wall"].append(w2 - w1)
-            timing["lidar_cpu"].append(c2 - c1)
+        run_medians = []  # camera cpu median of each pass
+        for _ in range(args.runs):
+            for pose in poses:
+                w0, c0 = time.perf_counter(), time.process_time()
+                camera.render(pose)
+                w1, c1 = time.perf_counter(), time.process_time()
+                points.append(len(lidar.scan(pose)))
+                w2, c2 = time.perf_counter(), time.process_time()
+                timing["camera_wall"].append(w1 - w0)
+                timing["camera_cpu"].append(c1 - c0)
+                timing["lidar_wall"].append(w2 - w1)
+                timing["lidar_cpu"].append(c2 - c1)
+            run_medians.append(float(np.median(timing["camera_cpu"][-len(poses):])) * 1e3)
         rows.append({"scenario": scenario, "obstacles": len(world.obstacles), "points_per_scan": float(np.mean(points)),
-                     **{k: _stats(v) for k, v in timing.items()}})
+                     "camera_cpu_run_medians_ms": run_medians, **{k: _stats(v) for k, v in timing.items()}})
     print(f"Synthetic sensors, one thread: camera {args.width}x{args.height}, LiDAR {profile.lidar.beams} beams "
           f"x {int(round(360 / profile.lidar.azimuth_step_deg))} azimuths; {args.frames} poses per scenario, "
-          f"median (p90) ms")
+          f"median (p90) ms" + (f", {args.runs} passes" if args.runs > 1 else ""))
     print(f"{'scenario':<11}{'camera wall':>14}{'camera cpu':>14}{'lidar wall':>14}{'lidar cpu':>14}{'points':>9}")
     for r in rows:
         cells = [f"{r[k]['median_ms']:.1f} ({r[k]['p90_ms']:.0f})" for k in ("camera_wall", "camera_cpu", "lidar_wall", "lidar_cpu")]
         print(f"{r['scenario']:<11}" + "".join(f"{c:>14}" for c in cells) + f"{r['points_per_scan']:>9.0f}")
+    if args.runs > 1:
+        for r in rows:
+            spread = r["camera_cpu_run_medians_ms"]
+            print(f"{r['scenario']:<11}camera cpu median of each pass: " + ", ".join(f"{m:.1f}" for m in spread))
     camera_cpu = float(np.median([r["camera_cpu"]["median_ms"] for r in rows]))
     lidar_cpu = float(np.median([r["lidar_cpu"]["median_ms"] for r in rows]))
     print(f"targets: camera <= {CAMERA_TARGET_MS:.0f} ms (cpu median {camera_cpu:.1f}), "

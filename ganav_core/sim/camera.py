@@ -10,18 +10,21 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 
 from ..groups import IGNORE_INDEX, RUGD_CLASS_ID
 from ..robots import CameraMount, CameraSpec
 from .appearance import DETAIL_AMPLITUDE, DETAIL_TEXELS_PER_M, OBSTACLE_ALBEDO, cloud_tile, detail_tile
 from .obstacle_pass import BLOCK, ObstaclePass
-from .raycast import ELLIPSOID, HCYL, VCYL, TerrainCaster, primitives_of
+from .raycast import ELLIPSOID, HCYL, VCYL, TerrainCaster, normals, primitives_of
 from .transforms import R_BODY_OPTICAL, Pose3D, rotate_columns, rotation_rpy, transform
 from .world import KIND_ID, WATER, World
 
 SKY = RUGD_CLASS_ID["sky"]
 CAMERA_FRAME = "camera_optical"
+_PRIM_FIELDS = ("cx", "cy", "cz", "a", "z1", "kind", "k2", "cyl", "leafy", "albedo_r", "albedo_g", "albedo_b",
+                "texture_amp", "diffuse", "class_id")
 
 
 @dataclass(frozen=True)
@@ -105,8 +108,11 @@ class CameraRenderer:
         self._texture = packed.view(np.uint32).ravel()  # one gather fetches a texel's RGB
         radius = np.hypot((u - k.cx) / k.width, (v - k.cy) / k.height)
         # Vignetting, with the 0..255 output scale folded in.
-        self._vignette = (255.0 * (1.0 - 0.35 * radius**2)).astype(np.float32)[:, None]
-        self._haze_vignetted = self._vignette * np.asarray(world.look.haze_colour, np.float32)[None, :]
+        self._vignette = (255.0 * (1.0 - 0.35 * radius**2)).astype(np.float32)
+        # Colours are kept as three channel planes (3, pixels), reused between frames: whole-plane
+        # arithmetic is much faster than on interleaved (pixels, 3) rows.
+        self._haze_vignetted = self._vignette[None, :] * np.asarray(world.look.haze_colour, np.float32)[:, None]
+        self._colour = np.empty((3, width_pad * height_pad), np.float32)
         self.range_m = np.full(width_pad * height_pad, np.inf, np.float32)
 
     def _to_image(self, values: np.ndarray) -> np.ndarray:
@@ -114,6 +120,11 @@ class CameraRenderer:
         k = self.intrinsics
         grid = values.reshape(self._pad + values.shape[1:])[:, ::-1]  # now (u, v) with v growing
         return np.ascontiguousarray(np.swapaxes(grid[: k.width, : k.height], 0, 1))
+
+    def _plane_to_image(self, plane: np.ndarray) -> np.ndarray:
+        """One uint8 pixel-order plane as an HxW image (a 90 degree turn of the (u, j) grid)."""
+        k = self.intrinsics
+        return cv2.rotate(plane.reshape(self._pad), cv2.ROTATE_90_COUNTERCLOCKWISE)[: k.height, : k.width]
 
     @property
     def depth(self) -> np.ndarray:
@@ -140,51 +151,65 @@ class CameraRenderer:
         self.range_m = t
 
         classes = np.full(t.shape, SKY, np.uint8)
-        colour = np.empty((t.size, 3), np.float32)
+        colour = self._colour
         hit = np.isfinite(t)
         ground = np.nonzero(hit & (prim < 0))[0]
         obstacle = np.nonzero(prim >= 0)[0]
         sky = np.nonzero(~hit)[0]
-        colour[ground] = self._shade_ground(origin, dirs, t, ground, classes)
+        parts = [(ground, self._shade_ground(origin, dirs, t, ground, classes)),
+                 (sky, self._sky(origin, np.take(dx, sky), np.take(dy, sky), np.take(dz, sky)))]
         if obstacle.size:
-            colour[obstacle] = self._shade_obstacles(origin, dirs, t, prim, obstacle, classes)
-        colour[sky] = self._sky(origin, dx[sky], dy[sky], dz[sky])
+            parts.append((obstacle, self._shade_obstacles(origin, dirs, t, prim, obstacle, classes)))
+        for where, values in parts:
+            for c in range(3):
+                colour[c][where] = values[c]
         # Distance haze everywhere (sky: t = inf, fog 0 -> haze colour would be wrong, so fog 1).
         look = self.world.look
         fog = np.exp(t * np.float32(-1.0 / look.haze_distance))
         fog[sky] = 1.0
         # colour * fog + haze * (1 - fog), then vignetting (with the 0..255 scale) in one factor.
-        scale = fog[:, None] * self._vignette
+        scale = fog
+        scale *= self._vignette
         haze = np.asarray(look.haze_colour, np.float32)
-        colour -= haze
-        colour *= scale
-        colour += self._haze_vignetted
-        np.clip(colour, 0.0, 255.0, out=colour)
-        return self._to_image(colour.astype(np.uint8)), self._to_image(classes)
+        channels = []
+        for c in range(3):
+            plane = colour[c]
+            plane -= haze[c]
+            plane *= scale
+            plane += self._haze_vignetted[c]
+            np.clip(plane, 0.0, 255.0, out=plane)
+            channels.append(self._plane_to_image(plane.astype(np.uint8)))
+        labels = np.ascontiguousarray(self._plane_to_image(classes))
+        return cv2.merge(channels), labels
 
     # -- shading -------------------------------------------------------------------------------
     def _shade_ground(self, origin, dirs, t, idx, classes) -> np.ndarray:
         world = self.world
-        td = t[idx]
-        px = np.float32(origin[0]) + td * dirs[0, idx]
-        py = np.float32(origin[1]) + td * dirs[1, idx]
+        td = np.take(t, idx)
+        px = np.float32(origin[0]) + td * np.take(dirs[0], idx)
+        py = np.float32(origin[1]) + td * np.take(dirs[1], idx)
         flat, inside = world.flat_cell(px, py)
         cls = np.take(world.class_map.ravel(), flat)
-        cls[~inside] = IGNORE_INDEX
+        outside = None if inside.all() else np.nonzero(~inside)[0]
+        if outside is not None:
+            cls[outside] = IGNORE_INDEX
         classes[idx] = cls
         texels = np.take(self._texture, flat).view(np.uint8).reshape(-1, 4)
-        base = texels[:, :3].astype(np.float32)
-        base *= np.float32(1 / 255)
-        if not inside.all():
-            base[~inside] = (0.33, 0.37, 0.30)
         mask = self.detail.shape[0] - 1
         per_m = np.float32(DETAIL_TEXELS_PER_M)
         ti = ((py * per_m).astype(np.int32) & mask) * (mask + 1) + ((px * per_m).astype(np.int32) & mask)
         gain = np.take(DETAIL_AMPLITUDE, cls) * np.clip(np.float32(8.0 / 32.0) / td, 0.3 / 32.0, 1.0 / 32.0)
-        base *= (np.float32(1.0) + gain * np.take(self._detail_q, ti))[:, None]
+        detail = np.float32(1.0) + gain * np.take(self._detail_q, ti)
+        base = np.empty((3, idx.size), np.float32)
+        for c, void_colour in enumerate((0.33, 0.37, 0.30)):
+            # float32(byte) * float32(1/255), then the fine detail
+            np.multiply(texels[:, c], np.float32(1 / 255), out=base[c], dtype=np.float32)
+            if outside is not None:
+                base[c, outside] = void_colour
+            base[c] *= detail
         water = np.nonzero(cls == WATER)[0]
         if water.size:
-            base[water] = self._water(origin, dirs[:, idx[water]], px[water], py[water], base[water])
+            base[:, water] = self._water(origin, dirs[:, idx[water]], px[water], py[water], base[:, water])
         return base
 
     def _water(self, origin, d, px, py, body):
@@ -203,38 +228,37 @@ class CameraRenderer:
         dot = d[0] * nx + d[1] * ny + d[2] * nz
         rx, ry, rz = d[0] - 2 * dot * nx, d[1] - 2 * dot * ny, np.abs(d[2] - 2 * dot * nz)
         cos_i = np.clip(-dot, 0.0, 1.0)
-        fresnel = (0.02 + 0.98 * (1.0 - cos_i) ** 5)[:, None]
+        fresnel = 0.02 + 0.98 * (1.0 - cos_i) ** 5
         reflected = self._sky(origin, rx, ry, rz) * 0.92
         return reflected * fresnel + body * (1 - fresnel)
 
     def _shade_obstacles(self, origin, dirs, t, prim, idx, classes) -> np.ndarray:
-        tab = self._prim_table
-        ids = prim[idx]
-        td = t[idx]
-        px = np.float32(origin[0]) + td * dirs[0, idx]
-        py = np.float32(origin[1]) + td * dirs[1, idx]
-        pz = np.float32(origin[2]) + td * dirs[2, idx]
-        classes[idx] = self.prims.class_id[ids]
-        qx = px - tab["cx"][ids]
-        qy = py - tab["cy"][ids]
-        qz = pz - tab["cz"][ids]
+        ids = np.take(prim, idx)
+        # All per-primitive constants in one gather, one plane each.
+        tab = dict(zip(_PRIM_FIELDS, np.take(self._prim_table, ids, axis=1)))
+        td = np.take(t, idx)
+        px = np.float32(origin[0]) + td * np.take(dirs[0], idx)
+        py = np.float32(origin[1]) + td * np.take(dirs[1], idx)
+        pz = np.float32(origin[2]) + td * np.take(dirs[2], idx)
+        classes[idx] = tab["class_id"].astype(np.uint8)
+        qx = px - tab["cx"]
+        qy = py - tab["cy"]
+        qz = pz - tab["cz"]
         # Normals: cylinders radial in xy, ellipsoids scaled by (a/b)^2 in z; special faces below.
-        nx, ny, nz = qx.copy(), qy.copy(), qz * tab["k2"][ids]
-        kind = tab["kind"][ids]
-        top = np.nonzero((kind == VCYL) & (pz >= tab["z1"][ids] - 1e-4))[0]
+        nx, ny, nz = qx.copy(), qy.copy(), qz * tab["k2"]
+        kind = tab["kind"]
+        top = np.nonzero((kind == VCYL) & (pz >= tab["z1"] - 1e-4))[0]
         nx[top], ny[top], nz[top] = 0.0, 0.0, 1.0
         logs = np.nonzero(kind == HCYL)[0]
         if logs.size:
-            from .raycast import normals
-
             nx[logs], ny[logs], nz[logs] = normals(self.prims, ids[logs], px[logs], py[logs], pz[logs])
         norm = np.float32(1.0) / (np.sqrt(nx * nx + ny * ny + nz * nz) + np.float32(1e-9))
-        albedo = tab["albedo"][ids]
+        albedo = np.stack([tab["albedo_r"], tab["albedo_g"], tab["albedo_b"]])
         size = self.detail.shape[0]
         mask = size - 1
-        cyl = tab["cyl"][ids]
+        cyl = tab["cyl"] != 0
         # Texture coordinates in tile texels: bark is streaked along the trunk, leaves are blobs.
-        around = np.arctan2(qy, qx) * tab["a"][ids]
+        around = np.arctan2(qy, qx) * tab["a"]
         # Round shapes take the texture along the plane facing their normal's largest axis.
         ax, ay, az = np.abs(nx), np.abs(ny), np.abs(nz)
         up = (az >= ax) & (az >= ay)
@@ -244,20 +268,20 @@ class CameraRenderer:
         tu = np.where(cyl, around * np.float32(160.0), round_u)
         tv = np.where(kind == VCYL, pz * np.float32(12.0), np.where(cyl, pz * np.float32(70.0), round_v))
         tex = np.take(self._detail_q, (tv.astype(np.int32) & mask) * size + (tu.astype(np.int32) & mask))
-        albedo *= np.clip(np.float32(1.0) + tab["texture_amp"][ids] * np.float32(1 / 32) * tex, 0.25, 1.8)[:, None]
+        albedo *= np.clip(np.float32(1.0) + tab["texture_amp"] * np.float32(1 / 32) * tex, 0.25, 1.8)
         look = self.world.look
         sun = np.asarray(look.sun_direction, np.float32)
         lambert = np.clip((nx * sun[0] + ny * sun[1] + nz * sun[2]) * norm, 0.0, 1.0)
-        leafy = tab["leafy"][ids]
+        leafy = tab["leafy"] != 0
         occlusion = np.where(leafy, np.float32(0.75) + np.float32(0.25) * nz * norm, np.float32(1.0))
-        light = np.float32(look.ambient) * occlusion + np.float32(1 - look.ambient) * tab["diffuse"][ids] * lambert
+        light = np.float32(look.ambient) * occlusion + np.float32(1 - look.ambient) * tab["diffuse"] * lambert
         light *= np.float32(look.exposure)
-        albedo *= light[:, None]
-        albedo *= np.asarray(look.sun_colour, np.float32)
+        albedo *= light
+        albedo *= np.asarray(look.sun_colour, np.float32)[:, None]
         return albedo
 
-    def _build_prim_table(self) -> dict:
-        """Per-primitive shading constants (float32), gathered per pixel by primitive id."""
+    def _build_prim_table(self) -> np.ndarray:
+        """Per-primitive shading constants, (len(_PRIM_FIELDS), P) float32, gathered per pixel by id."""
         prims, obs = self.prims, self.world.obstacles
         kind_of = obs.kind[prims.obstacle] if len(prims) else np.zeros(0, int)
         names = np.where(kind_of == KIND_ID["tree"], np.where(prims.part == 1, "foliage", "bark"),
@@ -266,14 +290,18 @@ class CameraRenderer:
         albedo = np.array([OBSTACLE_ALBEDO[str(n)] for n in names], np.float32).reshape(-1, 3)
         albedo *= obs.tint[prims.obstacle].astype(np.float32)
         leafy = np.isin(names, ["foliage", "bush"])
-        return {
-            "cx": prims.cx.astype(np.float32), "cy": prims.cy.astype(np.float32), "cz": prims.cz.astype(np.float32),
-            "a": prims.a.astype(np.float32), "z1": prims.z1.astype(np.float32), "kind": prims.kind,
-            "k2": np.where(prims.kind == ELLIPSOID, (prims.a / np.maximum(prims.b, 1e-9)) ** 2, 0.0).astype(np.float32),
-            "cyl": prims.kind != ELLIPSOID, "albedo": albedo, "leafy": leafy,
-            "texture_amp": np.where(leafy, 0.45, 0.22).astype(np.float32),
-            "diffuse": np.where(names == "bark", 0.6, 1.2).astype(np.float32),  # trunks sit in the crown's shade
+        fields = {
+            "cx": prims.cx, "cy": prims.cy, "cz": prims.cz, "a": prims.a, "z1": prims.z1, "kind": prims.kind,
+            "k2": np.where(prims.kind == ELLIPSOID, (prims.a / np.maximum(prims.b, 1e-9)) ** 2, 0.0),
+            "cyl": prims.kind != ELLIPSOID, "leafy": leafy,
+            "albedo_r": albedo[:, 0], "albedo_g": albedo[:, 1], "albedo_b": albedo[:, 2],
+            "texture_amp": np.where(leafy, 0.45, 0.22),
+            "diffuse": np.where(names == "bark", 0.6, 1.2),  # trunks sit in the crown's shade
+            "class_id": prims.class_id,
         }
+        # float32 holds every value exactly as the shading uses it (small ints, flags, float32 constants).
+        return np.stack([np.asarray(fields[name]).astype(np.float32) for name in _PRIM_FIELDS]).reshape(
+            len(_PRIM_FIELDS), len(prims))
 
     def _sky(self, origin, dx, dy, dz) -> np.ndarray:
         """Sky colour of view directions: horizon-to-zenith gradient, a cloud layer, sun glow."""
@@ -281,7 +309,7 @@ class CameraRenderer:
         up = np.clip(dz, 0.0, 1.0)
         horizon = np.asarray(look.sky_horizon, np.float32)
         zenith = np.asarray(look.sky_zenith, np.float32)
-        colour = np.sqrt(up)[:, None] * (zenith - horizon) + horizon
+        colour = np.sqrt(up)[None, :] * (zenith - horizon)[:, None] + horizon[:, None]
         size = self.clouds.shape[0]
         # Cloud layer 800 m up with 25 m texels; rays near the horizon are capped at 40 km.
         reach = np.float32(800.0 / 25.0) / np.maximum(up, np.float32(0.02))
@@ -291,8 +319,8 @@ class CameraRenderer:
         cover = np.float32(1.0 - look.cloud_cover)
         cloud = np.clip((density - cover) * np.float32(1 / 0.15), 0.0, 1.0) * np.clip(up * 8.0, 0.0, 1.0)
         shade = np.float32(0.82) + np.float32(0.18) * density
-        colour += (shade[:, None] - colour) * cloud[:, None]
+        colour += (shade - colour) * cloud
         sun = np.asarray(look.sun_direction, np.float32)
         glow = np.exp((dx * sun[0] + dy * sun[1] + dz * sun[2] - 1.0) * np.float32(40.0)) * np.float32(0.35)
-        colour += glow[:, None]
+        colour += glow
         return colour

@@ -3,7 +3,7 @@
 Height field: rays are grouped by azimuth. For each azimuth of a fine fan we sample the
 terrain profile at radial distances r_k and take the running maximum of its elevation slope
 (h_k - o_z) / r_k. A ray of slope s = d_z / |d_xy| first meets the ground in the first
-interval where that running maximum reaches s (one `searchsorted` for all rays), so terrain
+interval where that running maximum reaches s (one sorted search for all rays), so terrain
 bumps occlude what is behind them. Two regula-falsi steps on the ray's own exact profile then
 place the hit; on planar ground the result is exact.
 
@@ -44,6 +44,14 @@ class TerrainCaster:
         self.azimuth_step = float(azimuth_step)
         self.refinements = refinements
         self.r_max = float(r_max)
+        self._radii_tiled = np.zeros(0, np.float32)
+
+    def _radii_rows(self, count: int) -> np.ndarray:
+        """(0, radii...) repeated for `count` profiles, as the flattened profile arrays lay them out."""
+        width = self.radii.size + 1
+        if self._radii_tiled.size < count * width:
+            self._radii_tiled = np.tile(np.concatenate([np.zeros(1, np.float32), self.radii]), count)
+        return self._radii_tiled[: count * width]
 
     def cast(self, origin, dx, dy, dz, full_circle: bool = False) -> np.ndarray:
         """Distance t along each (unit) ray to the first ground hit; inf where none within r_max."""
@@ -79,37 +87,49 @@ class TerrainCaster:
         elevation[:, 0] = -_SLOPE_CLAMP
         np.clip((heights[:, 1:] - oz) / radii[None, :], -_SLOPE_CLAMP, _SLOPE_CLAMP, out=elevation[:, 1:])
         horizon = np.maximum.accumulate(elevation, axis=1)
-        t = np.full(dx.shape, np.inf, np.float32)
-        # Rays above every profile's horizon see no ground: skip them early.
-        cand = np.nonzero(slope <= horizon[:, -1].max())[0]
-        if cand.size == 0:
-            return t
-        fan = ((rel[cand] - np.float32(start)) * np.float32(1.0 / step) + np.float32(0.5)).astype(np.int32)
+        # Rays above every profile's horizon see no ground: their query is +inf (no hit, and cheap).
+        # The search and the hit placement run on whole arrays; a ray's own values never depend on
+        # the others, so this equals working on the candidates only.
+        above = slope > horizon[:, -1].max()
+        if above.all():
+            return np.full(dx.shape, np.inf, np.float32)
+        fan = ((rel - np.float32(start)) * np.float32(1.0 / step) + np.float32(0.5)).astype(np.int32)
         np.clip(fan, 0, count - 1, out=fan)
         width = radii.size + 1
         horizon += np.arange(count, dtype=np.float64)[:, None] * _KEY_OFFSET
-        s = slope[cand]
-        query = np.clip(s, -_SLOPE_CLAMP + 1, _SLOPE_CLAMP - 1).astype(np.float64)
+        query = np.clip(slope, -_SLOPE_CLAMP + 1, _SLOPE_CLAMP - 1).astype(np.float64)
         query += fan * np.float64(_KEY_OFFSET)
-        flat_hi = np.searchsorted(horizon.ravel(), query, side="left")
-        k = flat_hi - fan * np.int64(width)
-        inside = np.nonzero(k < width)[0]
-        if inside.size == 0:
-            return t
-        cand = cand[inside]
-        k = k[inside]
-        flat_hi = flat_hi[inside]
-        s = s[inside]
-        radii0 = np.concatenate([np.zeros(1, np.float32), radii])
-        r_hi = np.take(radii0, k)
-        r_lo = np.take(radii0, k - 1)
-        flat_heights = heights.ravel()
-        g_hi = oz + s * r_hi - np.take(flat_heights, flat_hi)
-        g_lo = oz + s * r_lo - np.take(flat_heights, flat_hi - 1)
-        inv = 1.0 / np.take(dxy, cand)
-        if self.refinements:
-            cos_a = np.take(dx, cand) * inv
-            sin_a = np.take(dy, cand) * inv
+        query[above] = np.inf
+        flat_hi = first_at_least(horizon.ravel(), query)
+        # One gather fetches what placing the hit needs: (height, radius) at flat_hi - 1 and
+        # flat_hi. A ray whose first key at or above it starts the next row (or is past the end)
+        # stays above its own profile's horizon: radius inf marks it.
+        length = count * width
+        found = np.empty((length + 1, 4), np.float32)
+        radii_rows = self._radii_rows(count)
+        found[1:, 0] = heights.ravel()
+        found[1:, 1] = radii_rows
+        found[:-1, 2] = heights.ravel()
+        found[:-1, 3] = radii_rows
+        found[0, :2] = 0.0
+        found[length, 2] = 0.0
+        found[::width, 3] = np.inf
+        found = np.take(found.view(np.complex128).ravel(), flat_hi).view(np.float32).reshape(-1, 4)
+        h_lo, r_lo, h_hi, r_hi = found.T
+        hit = r_hi < np.inf
+        if not hit.any():
+            return np.full(dx.shape, np.inf, np.float32)
+        with np.errstate(all="ignore"):  # rays without a hit compute garbage that is dropped below
+            g_hi = oz + slope * r_hi - h_hi
+            g_lo = oz + slope * r_lo - h_lo
+            inv = 1.0 / dxy
+            if not self.refinements:
+                return np.where(hit, _secant(r_lo, r_hi, g_lo, g_hi) * inv, np.float32(np.inf))
+        t = np.full(dx.shape, np.inf, np.float32)
+        cand = np.nonzero(hit)[0]
+        r_lo, r_hi, g_lo, g_hi, s, inv = r_lo[cand], r_hi[cand], g_lo[cand], g_hi[cand], slope[cand], inv[cand]
+        cos_a = np.take(dx, cand) * inv
+        sin_a = np.take(dy, cand) * inv
         for _ in range(self.refinements):
             r_mid = _secant(r_lo, r_hi, g_lo, g_hi)
             g_mid = oz + s * r_mid - world.height_at(ox + r_mid * cos_a, oy + r_mid * sin_a)
@@ -121,6 +141,27 @@ class TerrainCaster:
             np.copyto(g_hi, g_mid, where=below)
         t[cand] = _secant(r_lo, r_hi, g_lo, g_hi) * inv
         return t
+
+
+def first_at_least(keys: np.ndarray, queries: np.ndarray) -> np.ndarray:
+    """`np.searchsorted(keys, queries, side="left")` for sorted float64 keys, faster on queries
+    that mostly follow each other closely (as pixel rays in a column do).
+
+    `np.interp` looks each query up starting from the previous answer; interpolating the key
+    indices gives j with keys'[j] <= q < keys'[j + 1] up to one step of rounding (fixed by one
+    comparison). With keys' = the float64 just above each key, j + 1 counts the keys < q: the
+    left insertion point.
+    """
+    if queries.size < keys.size:  # preparing the keys would cost more than it saves
+        return np.searchsorted(keys, queries, side="left")
+    # keys < q exactly when the next float64 above the key is <= q; +0.0 first so -0.0 steps up too.
+    above = keys + 0.0
+    bits = above.view(np.int64)
+    bits += np.where(bits >= 0, np.int64(1), np.int64(-1))
+    j = np.interp(queries, above, np.arange(keys.size, dtype=np.float64)).astype(np.int64)
+    j -= np.take(above, j) > queries
+    j += 1
+    return j
 
 
 def _secant(r_lo, r_hi, g_lo, g_hi):
@@ -243,25 +284,20 @@ def _intersect_kind(prims, kind, i, ox, oy, oz, dx, dy, dz, grow: float = 0.0):
     ox, oy, oz = np.float32(ox), np.float32(oy), np.float32(oz)
     g = np.float32(grow)
     if kind == VCYL:
-        return _vertical_cylinder(ox - f(prims.cx[i]), oy - f(prims.cy[i]), oz, dx, dy, dz, f(prims.a[i]) + g,
-                                  f(prims.z0[i]) - g, f(prims.z1[i]) + g)
+        return vertical_cylinder_hits(ox - f(prims.cx[i]), oy - f(prims.cy[i]), oz, dx, dy, dz, f(prims.a[i]) + g,
+                                      f(prims.z0[i]) - g, f(prims.z1[i]) + g)
     if kind == ELLIPSOID:
-        return _ellipsoid(ox - f(prims.cx[i]), oy - f(prims.cy[i]), oz - f(prims.cz[i]), dx, dy, dz, f(prims.a[i]) + g,
-                          f(prims.b[i]) + g)
+        return ellipsoid_hits(ox - f(prims.cx[i]), oy - f(prims.cy[i]), oz - f(prims.cz[i]), dx, dy, dz,
+                              f(prims.a[i]) + g, f(prims.b[i]) + g)
     return _horizontal_cylinder(ox - f(prims.cx[i]), oy - f(prims.cy[i]), oz - f(prims.cz[i]), dx, dy, dz,
                                 f(prims.a[i]) + g, f(prims.b[i]) + g, f(prims.yaw[i]))
-
-
-def intersect_grown(prims: Primitives, i: int, grow: float, origin, dx, dy, dz) -> np.ndarray:
-    """Like `intersect` for one primitive inflated by `grow` metres (a conservative culling test:
-    an inflated ellipsoid or cylinder contains every point within `grow` of the original)."""
-    return _intersect_kind(prims, int(prims.kind[i]), i, *origin, dx, dy, dz, grow=grow)
 
 
 _EPS_T = 1e-4
 
 
-def _vertical_cylinder(qx, qy, oz, dx, dy, dz, r, z0, z1):
+def vertical_cylinder_hits(qx, qy, oz, dx, dy, dz, r, z0, z1):
+    """Rays from (qx, qy) relative to the axis, height oz, against a capped cylinder: distance or inf."""
     a = dx * dx + dy * dy
     b = qx * dx + qy * dy
     c = qx * qx + qy * qy - r * r
@@ -278,10 +314,11 @@ def _vertical_cylinder(qx, qy, oz, dx, dy, dz, r, z0, z1):
         cy = qy + t_cap * dy
         cap_ok = above & down & (cx * cx + cy * cy <= r * r) & (t_cap < t)
         t = np.where(cap_ok, t_cap, t)
-    return t.astype(np.float32)
+    return t.astype(np.float32, copy=False)
 
 
-def _ellipsoid(qx, qy, qz, dx, dy, dz, r, half_height):
+def ellipsoid_hits(qx, qy, qz, dx, dy, dz, r, half_height):
+    """Rays from q relative to the centre against a spheroid (radius r, half height): distance or inf."""
     k = r / half_height
     qz = qz * k
     ez = dz * k
@@ -290,11 +327,15 @@ def _ellipsoid(qx, qy, qz, dx, dy, dz, r, half_height):
     c = qx * qx + qy * qy + qz * qz - r * r
     disc = b * b - a * c
     t = (-b - np.sqrt(np.maximum(disc, 0.0))) / a
-    return np.where((disc >= 0) & (t > _EPS_T), t, np.inf).astype(np.float32)
+    return np.where((disc >= 0) & (t > _EPS_T), t, np.inf).astype(np.float32, copy=False)
 
 
 def _horizontal_cylinder(qx, qy, qz, dx, dy, dz, r, half_length, yaw):
-    cu, su = np.cos(yaw), np.sin(yaw)
+    return horizontal_cylinder_hits(qx, qy, qz, dx, dy, dz, r, half_length, np.cos(yaw), np.sin(yaw))
+
+
+def horizontal_cylinder_hits(qx, qy, qz, dx, dy, dz, r, half_length, cu, su):
+    """Rays from q (relative to the centre) against a log along (cu, su): distance, inf on a miss."""
     qu, qw = qx * cu + qy * su, -qx * su + qy * cu
     du, dw = dx * cu + dy * su, -dx * su + dy * cu
     a = dw * dw + dz * dz
