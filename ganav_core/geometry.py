@@ -62,6 +62,11 @@ class CameraModel:
     def K(self) -> np.ndarray:
         return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
 
+    @property
+    def P(self) -> np.ndarray:
+        """CameraInfo's 3x4 projection of a monocular camera: [K | 0]."""
+        return np.hstack([self.K, np.zeros((3, 1))])
+
     def project(self, points_optical: np.ndarray) -> np.ndarray:
         """(N, 2) pixel coordinates (u, v) of (N, 3) optical-frame points with z > 0."""
         p = np.asarray(points_optical, np.float64)
@@ -69,13 +74,17 @@ class CameraModel:
 
 
 def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """Rz(yaw) @ Ry(pitch) @ Rx(roll)."""
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
-                              math.cos(yaw), math.sin(yaw))
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    return rz @ ry @ rx
+    """The 3x3 rotation Rz(yaw) @ Ry(pitch) @ Rx(roll), expanded (the simulator renders with it)."""
+    cr, sr = math.cos(roll), math.sin(roll)
+    cp, sp = math.cos(pitch), math.sin(pitch)
+    cy, sy = math.cos(yaw), math.sin(yaw)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def rigid(rotation: np.ndarray, translation) -> np.ndarray:
@@ -87,8 +96,8 @@ def rigid(rotation: np.ndarray, translation) -> np.ndarray:
 
 
 def invert_rigid(matrix: np.ndarray) -> np.ndarray:
-    r = matrix[:3, :3]
-    return rigid(r.T, -r.T @ matrix[:3, 3])
+    rotation = matrix[:3, :3]
+    return rigid(rotation.T, -rotation.T @ matrix[:3, 3])
 
 
 def rotation_from_quaternion(x: float, y: float, z: float, w: float) -> np.ndarray:

@@ -48,18 +48,19 @@ def test_analytic_homography_equals_the_four_point_homography(mount):
     np.testing.assert_allclose((back[:2] / back[2]).T, more, atol=1e-6)
 
 
-def test_camera_model_from_camera_info_k_matches_the_profile_and_the_simulator():
-    spec = load_robot("husky").camera
-    sim = camera_intrinsics(spec)
-    from_k = CameraModel.from_k(sim.K.ravel(), sim.width, sim.height)
-    assert from_k == CameraModel.from_spec(spec)
-    np.testing.assert_allclose(from_k.K, sim.K)
+def test_camera_model_from_camera_info_k_matches_the_profile():
+    spec = load_robot("husky").camera  # 640 x 480, 70 degrees
+    fx = 320.0 / math.tan(math.radians(35.0))  # by hand: half width over tan(half field of view)
+    k = [fx, 0.0, 319.5, 0.0, fx, 239.5, 0.0, 0.0, 1.0]
+    from_k = CameraModel.from_k(k, 640, 480)
+    assert from_k == CameraModel.from_spec(spec) == camera_intrinsics(spec)
+    np.testing.assert_allclose(from_k.P[:, :3], np.reshape(k, (3, 3)))
     with pytest.raises(GanavError, match="K must be"):
         CameraModel.from_k([500, 1, 320, 0, 500, 240, 0, 0, 1], 640, 480)
     with pytest.raises(GanavError, match="not valid"):
         CameraModel.from_k([0, 0, 320, 0, 500, 240, 0, 0, 1], 640, 480)
     with pytest.raises(GanavError, match="must be positive"):
-        CameraModel.from_k(sim.K.ravel(), 0, 480)
+        CameraModel.from_k(k, 0, 480)
 
 
 @pytest.mark.parametrize("mount", MOUNTS)

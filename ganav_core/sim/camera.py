@@ -8,17 +8,17 @@ the renderer traced, so projection and rendering agree exactly. No distortion.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import cv2
 import numpy as np
 
+from ..geometry import CameraModel, base_from_camera
 from ..groups import IGNORE_INDEX, RUGD_CLASS_ID
 from ..robots import CameraMount, CameraSpec
 from .appearance import DETAIL_AMPLITUDE, DETAIL_TEXELS_PER_M, OBSTACLE_ALBEDO, cloud_tile, detail_tile
 from .obstacle_pass import BLOCK, ObstaclePass
 from .raycast import ELLIPSOID, HCYL, VCYL, TerrainCaster, normals, primitives_of
-from .transforms import R_BODY_OPTICAL, Pose3D, rotate_columns, rotation_rpy, transform
+from .transforms import Pose3D, rotate_columns
 from .world import KIND_ID, WATER, World
 
 SKY = RUGD_CLASS_ID["sky"]
@@ -27,39 +27,14 @@ _PRIM_FIELDS = ("cx", "cy", "cz", "a", "z1", "kind", "k2", "cyl", "leafy", "albe
                 "texture_amp", "diffuse", "class_id")
 
 
-@dataclass(frozen=True)
-class CameraIntrinsics:
-    width: int
-    height: int
-    fx: float
-    fy: float
-    cx: float
-    cy: float
-
-    @property
-    def K(self) -> np.ndarray:
-        return np.array([[self.fx, 0.0, self.cx], [0.0, self.fy, self.cy], [0.0, 0.0, 1.0]])
-
-    @property
-    def P(self) -> np.ndarray:
-        return np.hstack([self.K, np.zeros((3, 1))])
-
-    def project(self, points_optical: np.ndarray) -> np.ndarray:
-        """(N, 2) pixel coordinates of (N, 3) points in the optical frame (z > 0)."""
-        p = np.asarray(points_optical, float)
-        return np.stack([self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy], 1)
+# The simulator's camera is the costmap's camera model (one pinhole definition in the project).
+CameraIntrinsics = CameraModel
+base_to_optical = base_from_camera
 
 
-def camera_intrinsics(spec: CameraSpec = CameraSpec()) -> CameraIntrinsics:
+def camera_intrinsics(spec: CameraSpec = CameraSpec()) -> CameraModel:
     """Intrinsics of a camera spec (square pixels, centred principal point)."""
-    fx = (spec.width / 2.0) / math.tan(math.radians(spec.horizontal_fov_deg) / 2.0)
-    return CameraIntrinsics(spec.width, spec.height, fx, fx, (spec.width - 1) / 2.0, (spec.height - 1) / 2.0)
-
-
-def base_to_optical(mount: CameraMount) -> np.ndarray:
-    """4x4 transform of camera_optical in base_link."""
-    body = rotation_rpy(mount.roll_rad, mount.pitch_down_rad, mount.yaw_rad)
-    return transform(body @ R_BODY_OPTICAL, [mount.x, mount.y, mount.height])
+    return CameraModel.from_spec(spec)
 
 
 def camera_pose(robot_pose: Pose3D, mount: CameraMount) -> np.ndarray:

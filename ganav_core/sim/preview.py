@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 
 from ..groups import GROUPS, RUGD_CLASSES
+from ..groups.grouping import overlay as blend
 from ..robots import load_robot
 from .camera import CameraRenderer
 from .expert import expert_route
@@ -34,11 +35,7 @@ def colour_labels(class_ids: np.ndarray) -> np.ndarray:
 
 def overlay(rgb: np.ndarray, labels: np.ndarray, palette: np.ndarray = GROUP_PALETTE, alpha: float = 0.5) -> np.ndarray:
     """Blend a palette-coloured label image over an RGB image (label 255 left unblended)."""
-    colour = palette[labels].astype(np.float32)
-    out = rgb.astype(np.float32)
-    mask = (labels != 255)[..., None]
-    out = np.where(mask, out * (1 - alpha) + colour * alpha, out)
-    return np.clip(out + 0.5, 0, 255).astype(np.uint8)
+    return blend(rgb, labels, palette[:255], alpha)
 
 
 def top_down_map(world: World, path: np.ndarray | None = None, pixels_per_m: float = 10.0) -> np.ndarray:

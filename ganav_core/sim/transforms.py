@@ -9,22 +9,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-# Optical axes (x right, y down, z forward) expressed in the body frame (x forward, y left, z up).
-R_BODY_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
+from ..geometry import BODY_FROM_OPTICAL, invert_rigid as invert, rigid as transform, rotation_rpy  # noqa: F401
 
-
-def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
-    """The 3x3 rotation Rz(yaw) @ Ry(pitch) @ Rx(roll)."""
-    cr, sr = math.cos(roll), math.sin(roll)
-    cp, sp = math.cos(pitch), math.sin(pitch)
-    cy, sy = math.cos(yaw), math.sin(yaw)
-    return np.array(
-        [
-            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-            [-sp, cp * sr, cp * cr],
-        ]
-    )
+# Shared with the costmap: one definition of the optical frame and of the basic transforms.
+R_BODY_OPTICAL = BODY_FROM_OPTICAL
 
 
 def rpy_from_rotation(rotation: np.ndarray) -> tuple[float, float, float]:
@@ -52,19 +40,6 @@ def apply_transform(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
     for row in range(3):
         out[..., row] = matrix[row, 0] * p[..., 0] + matrix[row, 1] * p[..., 1] + matrix[row, 2] * p[..., 2] + matrix[row, 3]
     return out
-
-
-def transform(rotation: np.ndarray, translation) -> np.ndarray:
-    """A 4x4 homogeneous transform."""
-    out = np.eye(4)
-    out[:3, :3] = rotation
-    out[:3, 3] = translation
-    return out
-
-
-def invert(matrix: np.ndarray) -> np.ndarray:
-    rotation = matrix[:3, :3]
-    return transform(rotation.T, -rotation.T @ matrix[:3, 3])
 
 
 def quaternion_from_rotation(rotation: np.ndarray) -> tuple[float, float, float, float]:
