@@ -58,7 +58,7 @@ def _build_node_class():
     from sensor_msgs.msg import CameraInfo, CompressedImage, Image, PointCloud2
 
     from ganav_core.bags import messages as m
-    from ganav_core.robots import CameraSpec, load_robot
+    from ganav_core.robots import load_robot
     from ganav_core.sim.camera import CAMERA_FRAME
     from ganav_core.sim.expert import expert_route, route_point
     from ganav_core.sim.lidar import LIDAR_FRAME

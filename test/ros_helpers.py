@@ -42,12 +42,7 @@ def node_process(module: str, params: dict, domain: int, args: list[str] | None 
         yield proc
     finally:
         if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait()
+            stop_process(proc)
 
 
 class Peer:
@@ -79,6 +74,32 @@ class Peer:
 
     def __exit__(self, *exc) -> None:
         self.close()
+
+
+def wait_for_line(proc, marker: str, timeout: float = 60.0) -> str:
+    """Read the process's output until a line containing `marker`; fail with what it printed."""
+    lines = []
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line)
+        if marker in line:
+            return line
+    raise AssertionError(f"no line with {marker!r}:\n" + "".join(lines))
+
+
+def stop_process(proc) -> str:
+    """SIGINT, then kill after 10 s; returns the rest of its output."""
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.stdout.read() if proc.stdout else ""
 
 
 def wait_for(predicate, timeout: float, interval: float = 0.05) -> bool:

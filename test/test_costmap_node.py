@@ -11,7 +11,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import Peer, node_process, unique_domain, wait_for  # noqa: E402
+from ros_helpers import Peer, node_process, unique_domain, wait_for, wait_for_line  # noqa: E402
 
 from ganav_core.bags import messages as m  # noqa: E402
 from ganav_core.bags.io import BagWriter, read_messages  # noqa: E402
@@ -29,19 +29,6 @@ INPUTS = ["/ganav/groups_gt", "/camera/camera_info", "/lidar/points", "/odom"]
 WATER, CONCRETE, DIRT = 5, 22, 0  # RUGD class ids
 
 
-def _started(proc, timeout=60.0):
-    lines = []
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        if not line:
-            break
-        lines.append(line)
-        if "cells of" in line:
-            return
-    raise AssertionError("costmap_node did not start:\n" + "".join(lines))
-
-
 def _replay_through_node(bag, tmp_path, monkeypatch, layers=(), **params):
     """Replay the bag's inputs into costmap_node; (last costmap, last diagnostics values, last
     diagnostics message), and the last grid of each of `layers` (topics) when asked."""
@@ -53,7 +40,7 @@ def _replay_through_node(bag, tmp_path, monkeypatch, layers=(), **params):
     params = {"groups_topic": "/ganav/groups_gt", "diagnostics_rate": 4.0, **params}
     with node_process("ganav_ros.costmap_node", params, domain, ["--ros-args", "--params-file", str(PARAMS_FILE)]) \
             as proc:
-        _started(proc)
+        wait_for_line(proc, "cells of")
         report = replay(bag, rate=1.0, topics=INPUTS, record=tmp_path / "rec",
                         record_topics=["/ganav/costmap", "/diagnostics", *layers], progress=False, settle=1.5,
                         wait=10.0)
@@ -208,7 +195,7 @@ def test_bad_input_is_counted_never_crashes_and_a_jump_clears_the_map():
     domain = unique_domain()
     params = {"camera_info_topic": "", "diagnostics_rate": 5.0, "publish_rate": 20.0}
     with node_process("ganav_ros.costmap_node", params, domain) as proc, Peer(domain) as peer:
-        _started(proc)
+        wait_for_line(proc, "cells of")
         grids, diags = [], []
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)

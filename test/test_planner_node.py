@@ -6,7 +6,6 @@ gets its own ROS_DOMAIN_ID (localhost-only discovery) and is killed at the end.
 """
 import math
 import os
-import signal
 import subprocess
 import sys
 import time
@@ -23,6 +22,8 @@ from nav_msgs.msg import OccupancyGrid, Odometry, Path  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
+
+from ros_helpers import stop_process  # noqa: E402
 
 from ganav_core.grid import CostGrid  # noqa: E402
 from ganav_ros.diagnostics import diagnostics_values  # noqa: E402
@@ -167,28 +168,17 @@ def spawn(domain: int, *params: str) -> subprocess.Popen:
     return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
-def stop(proc: subprocess.Popen) -> str:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    return proc.stdout.read()
-
-
 @pytest.fixture(scope="module")
 def jackal_node():
     proc = spawn(DOMAIN_BASE, "robot:=jackal", "planner.controller.cruise_speed:=1.0")
     harness = Harness(DOMAIN_BASE)
     try:
         if not harness.run(20.0, until=lambda: len(harness.cmds) > 3):
-            pytest.fail(f"planner_node never published /cmd_vel: {stop(proc)}")
+            pytest.fail(f"planner_node never published /cmd_vel: {stop_process(proc)}")
         yield harness, proc
     finally:
         harness.close()
-        output = stop(proc)
+        output = stop_process(proc)
         assert proc.returncode == 0, output
 
 
@@ -297,7 +287,7 @@ def test_stamped_commands_on_simulated_time():
     proc = spawn(domain, "stamped_cmd_vel:=true", "use_sim_time:=true", "base_frame:=jackal_base")
     h = Harness(domain, stamped=True, sim_time=True)
     try:
-        assert h.run(20.0, until=lambda: len(h.cmds) > 3), stop(proc)
+        assert h.run(20.0, until=lambda: len(h.cmds) > 3), stop_process(proc)
         stamps = np.asarray([c[3].header.stamp.sec + c[3].header.stamp.nanosec * 1e-9 for c in h.cmds])
         assert stamps.min() >= 1000.0 and stamps.max() <= h.sim_now + 1e-6  # the ROS clock is /clock
         assert h.cmds[-1][3].header.frame_id == "jackal_base"
@@ -316,13 +306,13 @@ def test_stamped_commands_on_simulated_time():
         assert resumed and all(c[1] > 0.1 for c in resumed)
     finally:
         h.close()
-        output = stop(proc)
+        output = stop_process(proc)
     assert proc.returncode == 0, output
 
 
 def test_bad_parameters_stop_the_node_with_one_line():
     proc = spawn(DOMAIN_BASE + 1, "planner.controller.cruise:=1.0")
-    output = stop(proc) if proc.wait(timeout=30) is None else proc.stdout.read()
+    output = stop_process(proc) if proc.wait(timeout=30) is None else proc.stdout.read()
     assert proc.returncode == 2
     lines = output.strip().splitlines()
     assert len(lines) == 1 and "unknown parameter 'planner.controller.cruise'" in lines[0]

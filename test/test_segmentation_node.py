@@ -8,7 +8,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import Peer, node_process, unique_domain, wait_for  # noqa: E402
+from ros_helpers import Peer, node_process, unique_domain, wait_for, wait_for_line  # noqa: E402
 
 from ganav_core.bags.io import read_messages  # noqa: E402
 from ganav_core.checkpoint import save_checkpoint  # noqa: E402
@@ -29,19 +29,6 @@ def checkpoint(tmp_path_factory):
     return path
 
 
-def _started(proc, timeout=60.0):
-    lines = []
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        line = proc.stdout.readline()
-        if not line:
-            break
-        lines.append(line)
-        if "segmenting" in line:
-            return True
-    raise AssertionError("node did not start:\n" + "".join(lines))
-
-
 def test_replayed_bag_gives_one_mask_per_frame_equal_to_the_segmenter(checkpoint, tmp_path, monkeypatch):
     domain = unique_domain()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
@@ -52,7 +39,7 @@ def test_replayed_bag_gives_one_mask_per_frame_equal_to_the_segmenter(checkpoint
     params_file = Path(__file__).resolve().parents[1] / "params" / "segmentation.yaml"
     with node_process("ganav_ros.segmentation_node", params, domain,
                       ["--ros-args", "--params-file", str(params_file)]) as proc:
-        _started(proc)
+        wait_for_line(proc, "segmenting")
         report = replay(SAMPLE_BAG, rate=1.0, record=tmp_path / "rec", record_topics=["/ganav/groups"],
                         progress=False, settle=1.5)
     frames = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m
@@ -108,7 +95,7 @@ def test_overload_keeps_the_newest_frame_and_counts_drops(checkpoint):
     params = {"checkpoint": str(checkpoint), "backend": "torch", "threads": 1, "input_size": [240, 320],
               "diagnostics_rate": 5.0}
     with node_process("ganav_ros.segmentation_node", params, domain) as proc, Peer(domain) as peer:
-        _started(proc)
+        wait_for_line(proc, "segmenting")
         from sensor_msgs.msg import Image
 
         listener = _Listener(peer)
@@ -157,7 +144,7 @@ def test_bad_frames_are_counted_and_valid_ones_still_segmented(checkpoint):
     padded = np.zeros((60, 80 * 3 + 16), np.uint8)
     padded[:, :240] = good.reshape(60, 240)
     with node_process("ganav_ros.segmentation_node", params, domain) as proc, Peer(domain) as peer:
-        _started(proc)
+        wait_for_line(proc, "segmenting")
         from sensor_msgs.msg import Image
 
         listener = _Listener(peer)
