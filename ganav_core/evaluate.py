@@ -8,7 +8,7 @@ from torch.utils.data import DataLoader, Subset
 from .data.base import SegmentationDataset
 from .data.transforms import EvalTransform, TransformConfig
 from .metrics import MetricResult, SegmentationMetric
-from .model.blocks import resize
+from .inference import upsample_logits
 
 
 @torch.no_grad()
@@ -24,15 +24,15 @@ def evaluate_model(model: torch.nn.Module, dataset: SegmentationDataset, transfo
         # Evenly spaced, so a capped run still sees every sequence (datasets are ordered by sequence).
         data = Subset(dataset, np.linspace(0, len(dataset) - 1, max_images).round().astype(int).tolist())
     loader = DataLoader(data, batch_size=1, num_workers=workers)
-    metric = SegmentationMetric(dataset.num_groups, device=device)
+    metric = SegmentationMetric(dataset.num_groups)
     items = loader
     if progress:
         from tqdm import tqdm
 
         items = tqdm(loader, desc="eval", unit="img", dynamic_ncols=True)
     for image, label in items:
-        image, label = image.to(device), label.to(device)
-        logits = resize(model(image).float(), tuple(label.shape[-2:]))
-        metric.update(logits.argmax(1), label)
+        logits = model(image.to(device))[0].float().cpu().numpy()
+        mask = upsample_logits(logits, tuple(label.shape[-2:])).argmax(axis=2)
+        metric.update(torch.from_numpy(mask)[None], label)
     model.train(was_training)
     return metric.compute()

@@ -51,6 +51,17 @@ def onnx_cache_path(checkpoint: Path, height: int, width: int) -> Path:
     return cache / name
 
 
+def upsample_logits(logits_chw: np.ndarray, size_hw: tuple[int, int]) -> np.ndarray:
+    """(G, h, w) logits -> (H, W, G) at `size_hw`, bilinear with half-pixel centres (torch's
+    align_corners=False); OpenCV does it in a few ms where a channel-first torch argmax takes tens."""
+    small = np.ascontiguousarray(np.asarray(logits_chw, np.float32).transpose(1, 2, 0))
+    h, w = size_hw
+    if small.shape[:2] == (h, w):
+        return small
+    up = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
+    return up if up.ndim == 3 else up[..., None]
+
+
 class Segmenter:
     """`segmenter(rgb) -> uint8 group mask`; `segment(rgb, with_confidence=True)` adds the max softmax."""
 
@@ -137,14 +148,8 @@ class Segmenter:
             return self.model(tensor.half() if self._half else tensor)[0].float().cpu().numpy()
 
     def logits(self, rgb: np.ndarray) -> np.ndarray:
-        """(H, W, G) float32 logits at the image's resolution (bilinear, half-pixel centres as torch's
-        align_corners=False; OpenCV does it in a few ms where a channel-first torch argmax takes tens)."""
-        small = np.ascontiguousarray(self.network_logits(rgb).transpose(1, 2, 0))
-        h, w = rgb.shape[:2]
-        if small.shape[:2] == (h, w):
-            return small
-        up = cv2.resize(small, (w, h), interpolation=cv2.INTER_LINEAR)
-        return up if up.ndim == 3 else up[..., None]
+        """(H, W, G) float32 logits at the image's resolution."""
+        return upsample_logits(self.network_logits(rgb), rgb.shape[:2])
 
     def segment(self, rgb: np.ndarray, with_confidence: bool = False):
         logits = self.logits(rgb)

@@ -11,7 +11,7 @@ data:
   val_split: all
   val_root: data/sim_val
   val_max_images: 80
-  grouping: rugd_6
+  grouping: rugd_6_sim
   workers: 1
   transform:
     image_scale_wh: [320, 240]
@@ -26,6 +26,6 @@ batch_size: 8
 val_interval: 500
 checkpoint_interval: 100
 log_interval: 10
-threads: 2
+threads: 1
 input_size: [240, 320]
 half_checkpoint: true
