@@ -93,14 +93,15 @@ def test_sample_bag_costs_the_dirt_trail_as_rough_ground(tmp_path, monkeypatch):
     assert (grid.data[classes == DIRT] >= 0).sum() > 1000
 
 
-def _walkway_bag(path: Path, seconds: float = 1.5) -> tuple:
-    """A Jackal standing on the walkway of `walkway` seed 3, looking across grass at the pond."""
+def _walkway_bag(path: Path, seconds: float = 1.5, images: bool = False) -> tuple:
+    """A Jackal standing on the walkway of `walkway` seed 3, looking across grass at the pond
+    (`images`: also the camera frames, for a run through segmentation_node)."""
     world = make_world("walkway", 3)
     robot = load_robot("jackal")
     x, y = world.route[611]
     session = SimSession(world, robot, seed=3)
     session.robot = RobotSimulator(world, robot, start=Pose2D(float(x), float(y), 0.7933))
-    _, classes = session.camera_frame()
+    rgb, classes = session.camera_frame()
     groups = session.camera_groups(classes)
     start = 1_700_000_000 * 10**9
     with BagWriter(path) as bag:
@@ -111,6 +112,8 @@ def _walkway_bag(path: Path, seconds: float = 1.5) -> tuple:
                 bag.write("/camera/camera_info", m.CAMERA_INFO, m.camera_info_msg(session.intrinsics, stamp,
                                                                                    "camera_optical"), stamp)
                 bag.write("/ganav/groups_gt", m.IMAGE, m.image_msg(groups, stamp, "camera_optical", "mono8"), stamp)
+                if images:
+                    bag.write("/camera/image_raw", m.IMAGE, m.image_msg(rgb, stamp, "camera_optical"), stamp)
             if tick % 5 == 2:
                 cloud = m.pointcloud_msg(session.lidar_scan(), stamp, "lidar")
                 bag.write("/lidar/points", m.POINT_CLOUD2, cloud, stamp)

@@ -200,3 +200,30 @@ def test_the_parameter_file_loads_and_matches_the_defaults():
     cfg = load_config(SegmentationNodeConfig, doc, where="segmentation_node")
     assert cfg.backend == "onnxruntime" and cfg.input_size == (240, 320)
     assert set(doc) == set(SegmentationNodeConfig.__dataclass_fields__)
+
+
+ACCURACY_FLOOR_MIOU = 70.0  # the shipped checkpoint on the sample bag's JPEG frames (README has the figure)
+
+
+def test_shipped_checkpoint_on_the_sample_bag_clears_the_accuracy_floor(tmp_path, monkeypatch):
+    import torch
+
+    from ganav_core.metrics import SegmentationMetric
+
+    domain = unique_domain()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    from ganav_ros.replay import replay
+
+    with node_process("ganav_ros.segmentation_node", {"compressed": True, "threads": 2}, domain) as proc:
+        wait_for_line(proc, "segmenting")
+        replay(SAMPLE_BAG, rate=1.0, topics=["/camera/image_raw/compressed"], record=tmp_path / "rec",
+               record_topics=["/ganav/groups"], progress=False, settle=1.5)
+    truth = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: image_to_mask(m)
+             for _, _, _, m in read_messages(SAMPLE_BAG, ["/ganav/groups_gt"])}
+    metric = SegmentationMetric(6)
+    masks = list(read_messages(tmp_path / "rec", ["/ganav/groups"]))
+    assert len(masks) == len(truth)
+    for _, _, _, msg in masks:
+        stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
+        metric.update(torch.from_numpy(image_to_mask(msg)), torch.from_numpy(truth[stamp]))
+    assert metric.compute().miou >= ACCURACY_FLOOR_MIOU
