@@ -91,7 +91,9 @@ class _Listener:
 def test_overload_keeps_the_newest_frame_and_counts_drops(checkpoint):
     domain = unique_domain()
     rng = np.random.default_rng(0)
-    frame = rng.integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    # Under one DDS fragment (64 KB): a burst of fragmented frames can stall Fast DDS's reassembly on a
+    # loaded 2-core host for many seconds, which would test the transport rather than the node.
+    frame = rng.integers(0, 256, (120, 160, 3), dtype=np.uint8)
     params = {"checkpoint": str(checkpoint), "backend": "torch", "threads": 1, "input_size": [240, 320],
               "diagnostics_rate": 5.0}
     with node_process("ganav_ros.segmentation_node", params, domain) as proc, Peer(domain) as peer:
@@ -99,7 +101,10 @@ def test_overload_keeps_the_newest_frame_and_counts_drops(checkpoint):
         from sensor_msgs.msg import Image
 
         listener = _Listener(peer)
-        pub = peer.node.create_publisher(Image, "/camera/image_raw", 10)
+        # A camera driver's sensor-data QoS: best effort, so no writer ever waits on this reader.
+        from rclpy.qos import qos_profile_sensor_data
+
+        pub = peer.node.create_publisher(Image, "/camera/image_raw", qos_profile_sensor_data)
         stamp = lambda: peer.node.get_clock().now().nanoseconds  # noqa: E731
         assert wait_for(lambda: pub.get_subscription_count() > 0, 10)
         # Warm up until frames arrive (DDS may lose the first ones while discovery settles), then count
