@@ -44,3 +44,47 @@ def trajectory_selection(world: World, xy: np.ndarray, classes: np.ndarray | Non
     mid = 0.5 * (xy[1:] + xy[:-1])
     on = np.isin(world.class_at(mid[:, 0], mid[:, 1]), classes)
     return float((seg * on).sum() / seg.sum())
+
+
+def trajectory_roughness(xyz: np.ndarray, spacing: float = 0.1) -> float:
+    """Cumulative vertical motion gradient per metre driven: the base height z resampled every
+    `spacing` metres of driven length, its gradient dz/ds per step, and the summed absolute change
+    of that gradient divided by the length (1/m). A constant slope scores 0 (a hill is not rough);
+    every bump, step or hollow under the robot adds to it."""
+    xyz = np.asarray(xyz, float).reshape(-1, 3)
+    if len(xyz) < 2:
+        return float("nan")
+    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xyz[:, :2], axis=0), axis=1))])
+    if arc[-1] < 2 * spacing:
+        return float("nan")
+    moved = np.concatenate([[True], np.diff(arc) > 1e-9])  # standing still adds no samples
+    s = np.arange(0.0, arc[-1] + 1e-9, spacing)
+    z = np.interp(s, arc[moved], xyz[moved, 2])
+    gradient = np.diff(z) / spacing
+    return float(np.abs(np.diff(gradient)).sum() / arc[-1])
+
+
+def false_forbidden_regions(predicted: np.ndarray, truth: np.ndarray, forbidden: int, min_pixels: int = 25,
+                            void: int = 255) -> int:
+    """Connected regions (8-connected) of predicted `forbidden` pixels that touch no true forbidden
+    pixel and cover at least `min_pixels` pixels of known ground truth (void pixels do not count)."""
+    import cv2
+
+    predicted, truth = np.asarray(predicted), np.asarray(truth)
+    if predicted.shape != truth.shape:
+        raise ValueError(f"prediction {predicted.shape} and truth {truth.shape} differ in shape")
+    mask = (predicted == forbidden).astype(np.uint8)
+    if not mask.any():
+        return 0
+    count, labels = cv2.connectedComponents(mask, connectivity=8)
+    known = np.bincount(labels[truth != void], minlength=count)
+    touching = np.bincount(labels[truth == forbidden], minlength=count)
+    false = (known >= min_pixels) & (touching == 0)
+    false[0] = False  # label 0 is everything not predicted forbidden
+    return int(np.count_nonzero(false))
+
+
+def forbidden_false_positive_rate(false_regions_per_frame) -> float:
+    """Share (0..1) of frames containing at least one false forbidden region."""
+    counts = np.asarray(false_regions_per_frame).reshape(-1)
+    return float(np.mean(counts > 0)) if counts.size else float("nan")

@@ -1,0 +1,222 @@
+"""`ganav bench all --out DIR`: every speed figure of the stack, measured in one run, as one markdown report.
+
+Parts (each the benchmark of its own name where one exists, called with its own arguments and its
+JSON read back, so `ganav bench NAME` and this report agree): the model table (parameters, GMACs,
+img/s per variant and backend at 300 x 375 and at the node's 240 x 320, peak memory), the Segmenter
+at the node's input size, the stack latency camera stamp -> /cmd_vel over DDS at 10 and 30 Hz (a
+subprocess: the core stays ROS-free), costmap and planner update times, synthetic sensor times and
+bag replay speed. With CUDA, torch fp16 GPU figures and a GPU stack latency are added.
+Writes DIR/benchmarks.md, DIR/all.json and each part's JSON in DIR/parts/.
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import importlib
+import io
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from ..errors import GanavError
+
+PARTS = ("model", "memory", "segmentation", "stack", "costmap", "planner", "sim")
+MODEL_SIZES = ((300, 375), (240, 320))  # the paper's training crop, the node's input size
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--out", default="out/bench_all", help="report folder (default out/bench_all)")
+    p.add_argument("--checkpoint", default="", help="checkpoint the stack latency runs ('' = the shipped one)")
+    p.add_argument("--skip", nargs="+", default=[], choices=PARTS, metavar="PART",
+                   help=f"parts to leave out, of {', '.join(PARTS)}")
+    p.add_argument("--quick", action="store_true", help="a tiny configuration (for tests): figures are rough")
+
+
+def call_benchmark(name: str, argv: list[str], parts_dir: Path) -> tuple[dict, str]:
+    """Run `ganav bench NAME argv...` in this process: (its JSON, what it printed)."""
+    module = importlib.import_module(f"ganav_core.bench.{name}")
+    parser = argparse.ArgumentParser(prog=f"ganav bench {name}")
+    module.add_arguments(parser)
+    parser.add_argument("--json")
+    path = parts_dir / f"{name}_{len(list(parts_dir.glob(name + '_*.json')))}.json"
+    args = parser.parse_args([*argv, "--json", str(path)])
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        module.run(args)
+    return json.loads(path.read_text()), text.getvalue()
+
+
+def _part(name: str, results: dict, timings: dict, fn, *a) -> None:
+    print(f"[bench all] {name} ...", flush=True)
+    start = time.perf_counter()
+    try:
+        results[name] = fn(*a)
+    except GanavError as exc:  # one part failing must not lose the others
+        results[name] = {"error": str(exc)}
+    timings[name] = time.perf_counter() - start
+    failed = f" (failed: {results[name]['error']})" if "error" in results[name] else ""
+    print(f"[bench all] {name}: {timings[name]:.0f} s{failed}", flush=True)
+
+
+def model_part(variants: list[str], quick: bool, parts_dir: Path) -> dict:
+    from ..model import build_model
+    from ..model.complexity import count_complexity
+
+    complexity = {}
+    for size in MODEL_SIZES:
+        for variant in variants:
+            row = count_complexity(build_model(variant=variant), *size, variant).as_dict()
+            complexity[f"{variant}@{size[0]}x{size[1]}"] = row
+    speed = {}
+    for size in MODEL_SIZES:
+        argv = ["--variant", *variants, "--size", str(size[0]), str(size[1])]
+        argv += ["--rounds", "1", "--iterations", "1"] if quick else ["--rounds", "3"]  # 3: the 15-minute budget
+        data, text = call_benchmark("model", argv, parts_dir)
+        speed[f"{size[0]}x{size[1]}"] = {"results": data["results"], "printed": text, "threads": data["threads"],
+                                         "rounds": data["rounds"]}
+    return {"complexity": complexity, "speed": speed}
+
+
+def memory_part(variants: list[str], parts_dir: Path, device: str = "cpu") -> dict:
+    import tempfile
+
+    from ..export import export_onnx
+    from ..model import build_model
+    from .memory import measure_peak_memory
+
+    size = MODEL_SIZES[0]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for variant in variants:
+            rows.append(measure_peak_memory(variant, "torch", size, device=device))
+            if device == "cpu":
+                onnx = export_onnx(build_model(variant=variant, aux_heads=False).eval(), Path(tmp) / f"{variant}.onnx",
+                                   *size)
+                rows.append(measure_peak_memory(variant, "onnxruntime", size, onnx=str(onnx)))
+    return {"size": list(size), "device": device, "rows": rows}
+
+
+def segmentation_part(variants: list[str], quick: bool, parts_dir: Path) -> dict:
+    argv = ["--variant", *variants] + (["--rounds", "1", "--iterations", "1"] if quick else
+                                       ["--rounds", "3", "--iterations", "3"])
+    data, text = call_benchmark("segmentation", argv, parts_dir)
+    return {**data, "printed": text}
+
+
+def stack_part(checkpoint: str, quick: bool, parts_dir: Path, device: str = "cpu") -> dict:
+    path = parts_dir / f"stack_{device}.json"
+    cmd = [sys.executable, "-m", "ganav_ros.latency_bench", "--json", str(path), "--checkpoint", checkpoint,
+           "--device", device]
+    if device == "cuda":
+        cmd += ["--backend", "torch", "--bag", ""]
+    if quick:
+        cmd += ["--phase", "1.5", "--rounds", "1", "--warmup", "0.5", "--images", "jpeg"]
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    except FileNotFoundError as exc:
+        raise GanavError(f"stack latency: cannot start {sys.executable}: {exc}") from exc
+    except subprocess.TimeoutExpired as exc:
+        raise GanavError("stack latency: did not finish within 600 s") from exc
+    if done.returncode != 0 or not path.is_file():
+        lines = (done.stderr or done.stdout).strip().splitlines()
+        raise GanavError(f"stack latency: {lines[-1][:300] if lines else 'exited with ' + str(done.returncode)}")
+    return {**json.loads(path.read_text()), "printed": done.stdout}
+
+
+def simple_part(name: str, argv: list[str], parts_dir: Path) -> dict:
+    data, text = call_benchmark(name, argv, parts_dir)
+    return {**data, "printed": text}
+
+
+def gpu_model_part(variants: list[str], quick: bool) -> dict:
+    """torch fp16 img/s per variant on the GPU at both sizes, interleaved, and peak GPU memory."""
+    import torch
+
+    from ..model import build_model
+    from .memory import measure_peak_memory
+    from .timing import interleaved_rates
+
+    device = torch.device("cuda")
+    models = {v: build_model(variant=v, aux_heads=False).eval().half().to(device) for v in variants}
+    speed = {}
+    for size in MODEL_SIZES:
+        x = torch.randn(1, 3, *size, device=device, dtype=torch.half)
+
+        def call(model):
+            with torch.inference_mode():
+                model(x)
+            torch.cuda.synchronize()
+
+        rates = interleaved_rates({v: (lambda m=m: call(m)) for v, m in models.items()},
+                                  1 if quick else 5, 2 if quick else 30, warmup=3)
+        speed[f"{size[0]}x{size[1]}"] = rates
+    memory = [measure_peak_memory(v, "torch", MODEL_SIZES[0], device="cuda") for v in variants]
+    return {"device": torch.cuda.get_device_name(0), "speed": speed, "memory": memory}
+
+
+def run(args) -> int:
+    from ..model import VARIANTS
+    from .all_report import environment, write_report
+
+    out = Path(args.out)
+    parts_dir = out / "parts"
+    parts_dir.mkdir(parents=True, exist_ok=True)
+    for old in parts_dir.glob("*.json"):
+        old.unlink()
+    quick = args.quick
+    variants = ["ganav-r32"] if quick else list(VARIANTS)
+    started = time.time()
+    results: dict = {}
+    timings: dict = {}
+    skip = set(args.skip)
+    # Order matters: the sensor and costmap benchmarks pin this process to one thread at the end.
+    if "model" not in skip:
+        _part("model", results, timings, model_part, variants, quick, parts_dir)
+    if "memory" not in skip:
+        _part("memory", results, timings, memory_part, variants, parts_dir)
+    if "segmentation" not in skip:
+        _part("segmentation", results, timings, segmentation_part, variants, quick, parts_dir)
+    if "stack" not in skip:
+        _part("stack", results, timings, stack_part, args.checkpoint, quick, parts_dir)
+    cuda = _cuda_available()
+    if cuda:
+        _part("gpu_model", results, timings, gpu_model_part, variants, quick)
+        if "stack" not in skip:
+            _part("gpu_stack", results, timings, stack_part, args.checkpoint, quick, parts_dir, "cuda")
+    if "costmap" not in skip:
+        _part("costmap", results, timings, simple_part, "costmap", ["--updates", "5"] if quick else [], parts_dir)
+    if "planner" not in skip:
+        _part("planner", results, timings, simple_part, "planner", ["--repeats", "2"] if quick else [], parts_dir)
+    if "sim" not in skip:
+        sim_argv = ["--scenario", "trail", "--frames", "2"] if quick else ["--runs", "2"]
+        _part("sim", results, timings, simple_part, "sim", sim_argv, parts_dir)
+    total = time.time() - started
+    meta = {**environment(), "started": time.strftime("%Y-%m-%d %H:%M %Z", time.localtime(started)),
+            "total_s": total, "part_s": timings, "quick": quick,
+            "command": "ganav bench all " + " ".join(sys.argv[3:]) if sys.argv[1:3] == ["bench", "all"] else
+            "ganav bench all --out " + str(out)}
+    report = write_report(out / "benchmarks.md", results, meta)
+    (out / "all.json").write_text(json.dumps({"meta": meta, "results": _without_printed(results)}, indent=1,
+                                             default=str))
+    print(report)
+    print(f"wrote {out / 'benchmarks.md'} and {out / 'all.json'} in {total:.0f} s")
+    if args.json:
+        Path(args.json).write_text(json.dumps({"meta": meta, "results": _without_printed(results)}, indent=1,
+                                              default=str))
+    return 0
+
+
+def _without_printed(value):
+    if isinstance(value, dict):
+        return {k: _without_printed(v) for k, v in value.items() if k != "printed"}
+    if isinstance(value, list):
+        return [_without_printed(v) for v in value]
+    return value
+
+
+def _cuda_available() -> bool:
+    import torch
+
+    return bool(torch.cuda.is_available())

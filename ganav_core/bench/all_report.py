@@ -1,0 +1,245 @@
+"""The markdown report of `ganav bench all`: one section per part, the paper's figures beside ours."""
+from __future__ import annotations
+
+import math
+import os
+import platform
+from pathlib import Path
+
+# REFERENCE.md section 4: params (M), GFLOPs (mmcv MACs at 688 x 550), inference memory (MiB), img/s
+# on one RTX 2080.
+PAPER_MODEL = {"ganav-r8": (6.94, 18.69, 1415, 65.53), "ganav-r16": (6.57, 7.7, 1121, 76.20),
+               "ganav-r32": (6.21, 4.54, 1131, 76.74), "segformer-b0": (3.72, 9.29, 1143, 73.49)}
+
+
+def environment() -> dict:
+    import cv2
+    import numpy
+    import torch
+
+    try:
+        import onnxruntime
+
+        ort = onnxruntime.__version__
+    except ImportError:
+        ort = "not installed"
+    cpu = platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    memory_gib = None
+    try:
+        memory_gib = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
+    except (ValueError, OSError, AttributeError):
+        pass
+    cuda = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
+    return {"cpu": cpu, "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+            "memory_gib": memory_gib, "os": f"{platform.system()} {platform.release()}",
+            "python": platform.python_version(), "torch": torch.__version__, "onnxruntime": ort,
+            "opencv": cv2.__version__, "numpy": numpy.__version__, "cuda_device": cuda,
+            "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None}
+
+
+def _f(value, digits: int = 1) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return f"{value:.{digits}f}"
+
+
+def _table(header: list[str], rows: list[list]) -> list[str]:
+    return ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)] + \
+           ["| " + " | ".join(str(c) for c in r) + " |" for r in rows]
+
+
+def _failed(part: dict | None) -> str | None:
+    if part is None:
+        return "not measured (skipped)"
+    return f"not measured: {part['error']}" if "error" in part else None
+
+
+def _model_section(results: dict) -> list[str]:
+    model, memory = results.get("model"), results.get("memory")
+    lines = ["## Model", ""]
+    problem = _failed(model)
+    if problem:
+        return lines + [problem, ""]
+    speed = model["speed"]
+    sizes = list(speed)
+    rate = {(r["variant"], r["backend"], size): r["img_per_s"] for size in sizes for r in speed[size]["results"]}
+    mem = {}
+    if memory and "rows" in memory:
+        mem = {(r["variant"], r["backend"]): r for r in memory["rows"]}
+    variants = list(dict.fromkeys(r["variant"] for r in speed[sizes[0]]["results"]))
+    any_speed = speed[sizes[0]]
+    lines += [f"Batch 1, {any_speed['threads']} threads, random weights (speed does not depend on them); every "
+              f"variant and backend measured interleaved in one run per size, img/s the median of "
+              f"{any_speed['rounds']} rounds. GMACs as the paper's tooling counts them (conv, linear, norm, "
+              "activation modules; `+ attn` adds the attention matmuls). Peak memory: a fresh process segments "
+              "3 images at 300 x 375; RSS above the process before the model was built (whole-process peak "
+              "RSS in brackets). The paper's figures: RTX 2080 GPU, 688 x 550.", ""]
+    header = ["variant", "params M"] + [f"GMACs {s} (+ attn)" for s in sizes] + \
+             [f"{b} img/s {s}" for s in sizes for b in ("torch", "onnxruntime")] + \
+             ["torch MiB", "onnxruntime MiB", "paper params M", "paper GFLOPs", "paper MiB", "paper img/s"]
+    rows = []
+    for v in variants:
+        c = [model["complexity"].get(f"{v}@{s}") for s in sizes]
+        row = [v, _f(c[0]["params"] / 1e6, 2) if c[0] else "-"]
+        row += [f"{_f(ci['gmacs_modules'], 2)} (+ {_f(ci['gmacs_attention'], 2)})" if ci else "-" for ci in c]
+        row += [_f(rate.get((v, b, s))) for s in sizes for b in ("torch", "onnxruntime")]
+        for b in ("torch", "onnxruntime"):
+            m = mem.get((v, b))
+            row.append(f"{_f(m['over_base_mib'], 0)} ({_f(m['peak_rss_mib'], 0)})" if m and "over_base_mib" in m
+                       else ("-" if not m else "failed"))
+        paper = PAPER_MODEL.get(v)
+        row += [str(x) for x in paper] if paper else ["-"] * 4
+        rows.append(row)
+    return lines + _table(header, rows) + [""]
+
+
+def _segmentation_section(results: dict) -> list[str]:
+    seg = results.get("segmentation")
+    lines = ["## Segmenter at the node's input size", ""]
+    problem = _failed(seg)
+    if problem:
+        return lines + [problem, ""]
+    lines += [f"`Segmenter` (resize, normalise, network, bilinear upsampling, argmax) on {seg['frame'][1]} x "
+              f"{seg['frame'][0]} camera frames at network input {seg['input_size'][0]} x {seg['input_size'][1]}, "
+              f"{seg['threads']} threads, every variant and backend interleaved.", ""]
+    rows = [[r["variant"], r["backend"], _f(r["img_per_s"]), _f(r["latency_median_ms"]), _f(r["latency_p95_ms"])]
+            for r in seg["results"]]
+    return lines + _table(["variant", "backend", "img/s", "median ms", "p95 ms"], rows) + [""]
+
+
+def _stack_section(results: dict, key: str = "stack", title: str = "Stack latency over DDS") -> list[str]:
+    part = results.get(key)
+    lines = [f"## {title}", ""]
+    problem = _failed(part)
+    if problem:
+        return lines + [problem, ""]
+    stacks = part.get("stacks") or []
+    if not stacks:
+        return lines + ["not measured", ""]
+    s = stacks[0]
+    p = s["node_params"]
+    lines += [f"segmentation_node, costmap_node and planner_node as processes on localhost DDS ({s['robot']}, "
+              f"segmentation {p['backend']} on {p['device']}, {p['threads']} threads, input "
+              f"{p['input_size'][0]} x {p['input_size'][1]}); a probe publishes 640 x 480 camera frames (raw rgb8, "
+              "then JPEG quality 90 in a second stack run) with CameraInfo, a 16-beam LiDAR scan at 10 Hz and "
+              f"odometry at 50 Hz, stamped as they go out; input rates interleaved, {s['rounds']} rounds of "
+              f"{s['phase_s']:g} s per rate. Latency = the first /cmd_vel after the first costmap that followed "
+              "the frame's group mask, minus the frame's stamp (so it includes the costmap's 5 Hz publishing and "
+              "the planner's 10 Hz control tick). Dropped = frames the segmentation node never answered.", ""]
+    header = ["camera", "input", "frames", "answered", "dropped %", "median ms", "p95 ms", "camera->groups ms",
+              "groups->costmap ms", "costmap->cmd_vel ms"]
+    rows = []
+    for s in stacks:
+        for rate, r in s["by_rate"].items():
+            rows.append([f"{s['camera']} ({s['image_bytes'] / 1e3:.0f} kB)", f"{float(rate):g} Hz", r["frames"],
+                         r["answered"], _f(r["dropped_pct"]), _f(r["camera_to_cmd_vel"]["median_ms"], 0),
+                         _f(r["camera_to_cmd_vel"]["p95_ms"], 0), _f(r["camera_to_groups"]["median_ms"], 0),
+                         _f(r["groups_to_costmap"]["median_ms"], 0), _f(r["costmap_to_cmd_vel"]["median_ms"], 0)])
+    lines += _table(header, rows) + [""]
+    for s in stacks:
+        diag = s.get("segmentation_node") or {}
+        if diag:
+            lines.append(f"- segmentation_node's counters after the {s['camera']} run: "
+                         + ", ".join(f"{k} {v}" for k, v in diag.items()))
+    lines += ["", "`lost` counts gaps in the publisher's sequence numbers: frames DDS never delivered to the node "
+              "(best-effort sensor QoS), `dropped` frames the node replaced by a newer one before segmenting them."]
+    return lines + [""]
+
+
+def _costmap_planner_section(results: dict) -> list[str]:
+    lines = ["## Costmap and planner updates", ""]
+    cm = results.get("costmap")
+    problem = _failed(cm)
+    if problem:
+        lines += [f"Costmap: {problem}", ""]
+    else:
+        lines += [f"Costmap (`ganav bench costmap`, one thread): a {cm['width']} x {cm['height']} group mask plus a "
+                  f"{cm['points']}-point scan into {cm['rows']} x {cm['cols']} cells ({cm['projection']} "
+                  "projection), the window moving along the route.", ""]
+        rows = [[k, _f(cm[k]["median_ms"], 2), _f(cm[k]["p90_ms"], 2)]
+                for k in ("scan", "mask", "grid", "total", "total_cpu") if k in cm]
+        lines += _table(["step", "median ms", "p90 ms"], rows) + [""]
+    pl = results.get("planner")
+    problem = _failed(pl)
+    if problem:
+        return lines + [f"Planner: {problem}", ""]
+    lines += [f"Planner (`ganav bench planner`, one thread): replans on a {pl['size']} x {pl['size']} costmap at "
+              f"{pl['resolution']} m ({pl['robot']}); controller step = one dynamic-window command "
+              f"({pl['samples']} rollouts).", ""]
+    rows = [[goal, _f(r["replan"]["median_ms"]), _f(r["replan"]["p90_ms"]), _f(r["prepare"]["median_ms"]),
+             _f(r["search_and_smooth"]["median_ms"]), _f(r["path_length_m"])] for goal, r in pl["replan"].items()]
+    rows.append(["controller step", _f(pl["controller_step"]["median_ms"], 2), _f(pl["controller_step"]["p90_ms"], 2),
+                 "", "", ""])
+    return lines + _table(["goal", "median ms", "p90 ms", "inflate ms", "search+smooth ms", "path m"], rows) + [""]
+
+
+def _sim_replay_section(results: dict) -> list[str]:
+    lines = ["## Synthetic sensors and bag replay", ""]
+    sim = results.get("sim")
+    problem = _failed(sim)
+    if problem:
+        lines += [f"Sensors: {problem}", ""]
+    else:
+        lines += [f"`ganav bench sim`, one thread: a {sim['width']} x {sim['height']} camera frame and a LiDAR scan "
+                  "(16 beams, 0.2 degree azimuth steps) along each scenario's route; median (p90) ms.", ""]
+        rows = [[r["scenario"]] + [f"{_f(r[k]['median_ms'])} ({_f(r[k]['p90_ms'], 0)})"
+                                   for k in ("camera_wall", "camera_cpu", "lidar_wall", "lidar_cpu")]
+                + [_f(r["points_per_scan"], 0)] for r in sim["rows"]]
+        lines += _table(["scenario", "camera wall", "camera cpu", "LiDAR wall", "LiDAR cpu", "points"], rows) + [""]
+    stack = results.get("stack") or {}
+    replay = stack.get("replay")
+    if replay:
+        lines += [f"Bag replay (`ganav-ros replay {Path(replay['bag']).name} --max` into a recorder of all its "
+                  f"topics): {replay['messages']} messages, {replay['bag_duration_s']:.1f} s of bag in "
+                  f"{replay['wall_s']:.2f} s = **{replay['x_real_time']:.1f}x real time**, "
+                  f"{replay['messages_per_s']:.0f} messages/s, {replay['mb_per_s']:.1f} MB/s.", ""]
+    else:
+        lines += ["Bag replay: not measured" + (f" ({stack['error']})" if "error" in stack else "") + ".", ""]
+    return lines
+
+
+def _gpu_section(results: dict) -> list[str]:
+    gpu = results.get("gpu_model")
+    if gpu is None:
+        return []
+    lines = ["## GPU", ""]
+    problem = _failed(gpu)
+    if problem:
+        return lines + [problem, ""]
+    lines += [f"{gpu['device']}: torch fp16, batch 1, variants interleaved; peak allocated GPU memory at "
+              "300 x 375.", ""]
+    sizes = list(gpu["speed"])
+    mem = {m["variant"]: m for m in gpu["memory"]}
+    rows = [[v] + [_f(gpu["speed"][s][v]["median"]) for s in sizes]
+            + [_f(mem.get(v, {}).get("cuda_peak_allocated_mib"), 0)]
+            + [str(PAPER_MODEL[v][3]) if v in PAPER_MODEL else "-"] for v in gpu["speed"][sizes[0]]]
+    lines += _table(["variant"] + [f"img/s {s}" for s in sizes] + ["peak MiB", "paper img/s (RTX 2080)"], rows)
+    return lines + [""] + _stack_section(results, "gpu_stack", "Stack latency over DDS, segmentation on the GPU")
+
+
+def write_report(path: Path, results: dict, meta: dict) -> str:
+    mem = f", {meta['memory_gib']:.0f} GiB RAM" if meta.get("memory_gib") else ""
+    load = meta.get("load_average")
+    lines = ["# Performance report", "",
+             f"Measured {meta['started']} on {meta['cpu']} ({meta['cores']} cores{mem}, {meta['os']}); Python "
+             f"{meta['python']}, torch {meta['torch']}, onnxruntime {meta['onnxruntime']}, OpenCV {meta['opencv']}; "
+             + (f"GPU {meta['cuda_device']}." if meta.get("cuda_device") else "no CUDA device.")
+             + (f" Load average at the start {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f}: other jobs shared "
+                "the CPU, so compare figures measured side by side (interleaved), not absolute rates." if load else ""),
+             "", f"Made by `{meta['command']}` in {meta['total_s'] / 60:.1f} min"
+             + (" (`--quick`: a tiny configuration, rough figures)." if meta.get("quick") else "."), ""]
+    for section in (_model_section, _segmentation_section, _stack_section, _costmap_planner_section,
+                    _sim_replay_section, _gpu_section):
+        lines += section(results)
+    lines += ["## Time per part", ""]
+    lines += _table(["part", "seconds"], [[k, _f(v, 0)] for k, v in meta["part_s"].items()]) + [""]
+    text = "\n".join(lines)
+    Path(path).write_text(text)
+    return text

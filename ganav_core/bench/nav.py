@@ -1,0 +1,128 @@
+"""`ganav bench nav`: the paper's navigation table in the synthetic worlds, closed loop in the core.
+
+    ganav bench nav --scenarios walkway trail dirt_road off_road --trials 10 --robot jackal \
+        --workers 2 --json out/nav/nav.json --out out/nav
+
+Each trial (scenario, seed) is driven by every planner: elevation only (TERP-like), GA-Nav
+segmentation + elevation (the shipped checkpoint, or --checkpoint), ground truth + elevation
+(the upper bound) and, with --segformer-checkpoint, SegFormer-B0 + elevation. Prints the table in
+the paper's layout beside the paper's figures, the issue's targets, and writes the JSON and one
+PNG of trajectories per scenario.
+"""
+from __future__ import annotations
+
+import os
+import platform
+import time
+from pathlib import Path
+
+from ..errors import GanavError
+
+NO_SEGFORMER = "no trained segformer-b0 checkpoint exists (pass --segformer-checkpoint to add it)"
+
+
+def add_arguments(p) -> None:
+    from ..nav_bench.config import PLANNERS
+    from ..sim.world import SCENARIOS
+
+    p.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), metavar="S",
+                   help=f"scenarios (default all: {' '.join(SCENARIOS)})")
+    p.add_argument("--trials", type=int, default=3, help="trials per scenario, seeds --seed .. --seed+N-1 (default 3)")
+    p.add_argument("--seed", type=int, default=1, help="first seed (default 1)")
+    p.add_argument("--robot", default="jackal", help="jackal or husky (or a robot file)")
+    p.add_argument("--planners", nargs="+", metavar="P", default=None,
+                   help=f"of {', '.join(PLANNERS)} (default: elevation ganav truth, + segformer with its checkpoint)")
+    p.add_argument("--checkpoint", default=None, help="GA-Nav checkpoint (default: the shipped one)")
+    p.add_argument("--segformer-checkpoint", default=None, help="a trained segformer-b0 checkpoint")
+    p.add_argument("--backend", choices=["onnxruntime", "torch"], default="onnxruntime")
+    p.add_argument("--threads", type=int, default=1, help="inference threads per worker (default 1)")
+    p.add_argument("--workers", type=int, default=1, help="trial processes in parallel (default 1)")
+    p.add_argument("--projection", choices=["flat", "elevation"], default=None,
+                   help="costmap mask projection (default: params/costmap.yaml's)")
+    p.add_argument("--camera-rate", type=float, default=5.0, help="Hz of segmentation and mask updates (default 5)")
+    p.add_argument("--goal-fraction", type=float, default=1.0,
+                   help="goal at this fraction of the expert route (default 1: the world's goal)")
+    p.add_argument("--out", default=None, help="folder for the trajectory PNGs (default: the --json file's, or none)")
+    p.add_argument("--markdown", default=None, help="also write the table as markdown to this file")
+    p.add_argument("--quiet", action="store_true", help="no line per trial")
+
+
+def build_run_inputs(args):
+    """(planners, segmenter specs, TrialConfig, note for a missing segformer) from the arguments."""
+    from ..config import load_config
+    from ..inference import default_checkpoint
+    from ..nav_bench.config import GANAV, PLANNERS, SEGFORMER, TrialConfig
+    from ..nav_bench.runner import SegmenterSpec, check_choices
+
+    planners = args.planners or [p for p in PLANNERS if p != SEGFORMER or args.segformer_checkpoint]
+    check_choices(args.scenarios, planners, args.trials, args.workers)
+    if args.threads < 1:
+        raise GanavError("--threads must be at least 1")
+    specs = {}
+    for planner, path in ((GANAV, args.checkpoint), (SEGFORMER, args.segformer_checkpoint)):
+        if planner not in planners:
+            continue
+        if path is None:
+            if planner == SEGFORMER:
+                raise GanavError(f"--planners segformer: {NO_SEGFORMER}")
+            path = default_checkpoint()
+        specs[planner] = SegmenterSpec(str(path), args.backend, args.threads)
+    config = load_config(TrialConfig, {"camera_rate": args.camera_rate, "projection": args.projection,
+                                       "goal_route_fraction": args.goal_fraction}, where="bench nav")
+    missing = None if SEGFORMER in planners else NO_SEGFORMER
+    return planners, specs, config, missing
+
+
+def run(args) -> int:
+    from ..nav_bench.report import (format_markdown, format_outcomes, format_table, format_targets, summarise,
+                                    write_json, write_trajectory_pngs)
+    from ..nav_bench.runner import run_benchmark
+
+    planners, specs, config, missing = build_run_inputs(args)
+
+    def progress(done: int, total: int, r) -> None:
+        if not args.quiet:
+            print(f"[{done}/{total}] {r.scenario} seed {r.seed} {r.planner}: {r.outcome} after {r.sim_time_s:.0f} s "
+                  f"sim, {r.path_length_m:.0f} m, selection {100 * r.selection:.0f} %, {r.wall_time_s:.0f} s wall",
+                  flush=True)
+
+    started = time.strftime("%Y-%m-%d %H:%M")
+    run_ = run_benchmark(args.scenarios, args.trials, args.robot, planners, specs, config, args.seed, args.workers,
+                         progress)
+    summary = summarise(run_)
+    print(f"\nNavigation in the synthetic worlds: {args.robot}, {args.trials} trials per scenario (seeds {args.seed}.."
+          f"{args.seed + args.trials - 1}), camera {config.camera_width}x{config.camera_height} at "
+          f"{config.camera_rate:g} Hz, LiDAR {config.lidar_rate:g} Hz")
+    print(format_table(run_, summary, missing))
+    print(format_outcomes(run_, summary) + "\n")
+    print(format_targets(summary))
+    per_trial = {p: summary["overall"][p]["wall_time_per_trial_s"] for p in planners}
+    print("wall time per trial: " + ", ".join(f"{p} {v:.0f} s" for p, v in per_trial.items() if v is not None)
+          + f"; the run took {run_.wall_time_s:.0f} s with {args.workers} worker(s)")
+    out = Path(args.out) if args.out else (Path(args.json).parent if args.json else None)
+    extra = {"started": started, "machine": machine_description(), "missing_segformer": missing}
+    if out is not None:
+        for path in write_trajectory_pngs(out, run_):
+            print(f"wrote {path}")
+    if args.json:
+        write_json(Path(args.json), run_, summary, extra)
+        print(f"wrote {args.json}")
+    if args.markdown:
+        Path(args.markdown).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.markdown).write_text(format_markdown(run_, summary, missing) + "\n\n" + format_targets(summary)
+                                       + "\n\n```\n" + format_outcomes(run_, summary) + "\n```\n")
+        print(f"wrote {args.markdown}")
+    return 0
+
+
+def machine_description() -> str:
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return f"{cpu}, {cores} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"

@@ -1,0 +1,15 @@
+"""The navigation benchmark (`ganav bench nav`): closed-loop trials in the synthetic worlds, in the core.
+
+    from ganav_core.nav_bench import TrialConfig, run_trial, run_benchmark
+    result = run_trial("trail", 3, "jackal", "truth")           # one trial -> TrialResult
+    report = run_benchmark(["trail"], trials=3, planners=["elevation", "truth"], workers=2)
+
+Planners differ only in the cost source of the semantic layer (config.PLANNERS); the costmap,
+planner and controller are the stack's own.
+"""
+from .config import ELEVATION, GANAV, OUTCOMES, PLANNER_LABELS, PLANNERS, SEGFORMER, TRUTH, TrialConfig
+from .loop import TrialResult, run_trial
+from .runner import BenchmarkRun, SegmenterSpec, run_benchmark
+
+__all__ = ["BenchmarkRun", "ELEVATION", "GANAV", "OUTCOMES", "PLANNER_LABELS", "PLANNERS", "SEGFORMER", "SegmenterSpec",
+           "TRUTH", "TrialConfig", "TrialResult", "run_benchmark", "run_trial"]

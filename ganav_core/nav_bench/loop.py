@@ -1,0 +1,234 @@
+"""One closed-loop trial in the core: simulated robot and sensors -> (segmentation) -> costmap -> planner.
+
+    result = run_trial("trail", seed=3, robot="jackal", source=GANAV, segmenter=Segmenter(...))
+    result.success, result.roughness, result.selection, result.false_forbidden_frames
+
+Everything runs on simulated time, in the order the nodes would see it with sim_node waiting for
+each frame's segmentation: the physics ticks at 50 Hz; on a camera tick the frame is rendered,
+segmented (or its exact ground truth taken) and projected; on a LiDAR tick the scan goes in; the
+fused grid goes to the planner at the costmap rate; the planner replans and commands at its rates.
+No wall clock enters a decision, so a trial is the same for the same seed (and thread count).
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, field, replace
+
+import numpy as np
+
+from ..costmap import Costmap, CostmapConfig
+from ..config import load_config_file
+from ..errors import GanavError
+from ..paths import params_dir
+from ..groups import GROUP_NAMES
+from ..planner import Navigator, load_planner_config
+from ..robots import load_robot
+from ..sim.expert import expert_route, route_point
+from ..sim.nav_metrics import false_forbidden_regions, path_length, trajectory_roughness, trajectory_selection
+from ..sim.scenarios import make_world
+from ..sim.session import SimSession
+from ..sim.transforms import Pose2D
+from ..sim.world import groups_from_classes
+from .config import (COLLISION, ELEVATION, NO_PATH, PLANNERS, REACHED, SEGMENTING, STOPPED_SHORT, STUCK, TIMEOUT,
+                     TRUTH, WATER, TrialConfig)
+
+PHYSICS_HZ = 50
+
+
+@dataclass
+class TrialResult:
+    scenario: str
+    seed: int
+    robot: str
+    planner: str
+    outcome: str = ""
+    success: bool = False
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    path_length_m: float = 0.0
+    straight_distance_m: float = 0.0
+    roughness: float = float("nan")
+    selection: float = float("nan")
+    frames: int = 0  # camera frames segmented
+    false_forbidden_frames: int = 0  # of those, frames with a false forbidden region
+    events: list = field(default_factory=list)
+    stage_wall_s: dict = field(default_factory=dict)  # render, segment, lidar, costmap, planner
+    trajectory: list = field(default_factory=list)  # [t, x, y, z] every few physics ticks
+
+    @property
+    def forbidden_false_positive(self) -> float:
+        return self.false_forbidden_frames / self.frames if self.frames else float("nan")
+
+    def to_dict(self, with_trajectory: bool = True) -> dict:
+        d = asdict(self)
+        d["forbidden_false_positive"] = self.forbidden_false_positive
+        if not with_trajectory:
+            d.pop("trajectory")
+        return d
+
+
+def _every(rate: float, what: str) -> int:
+    ticks = PHYSICS_HZ / rate
+    if abs(ticks - round(ticks)) > 1e-6:
+        raise GanavError(f"nav bench: the {what} rate {rate} Hz must divide the {PHYSICS_HZ} Hz physics rate")
+    return int(round(ticks))
+
+
+def node_costmap_config(robot: str, group_names: tuple[str, ...], projection: str | None = None) -> CostmapConfig:
+    """The costmap node's settings (params/costmap.yaml) for this robot, grouping and projection."""
+    base = load_config_file(CostmapConfig, params_dir() / "costmap.yaml", node_name="costmap_node", section="costmap")
+    return replace(base, robot=robot, group_names=tuple(group_names), projection=projection or base.projection)
+
+
+def trial_goal(world, profile, config: TrialConfig) -> Pose2D:
+    if config.goal_route_fraction >= 1.0:
+        return world.goal
+    x, y, yaw = route_point(expert_route(world, profile), config.goal_route_fraction)
+    return Pose2D(x, y, yaw)
+
+
+def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELEVATION, segmenter=None,
+              config: TrialConfig = TrialConfig()) -> TrialResult:
+    """Drive one trial to its end (goal, collision, water, no path, stuck or time limit)."""
+    if source not in PLANNERS:
+        raise GanavError(f"nav bench: unknown planner {source!r}; use one of {', '.join(PLANNERS)}")
+    if source in SEGMENTING and segmenter is None:
+        raise GanavError(f"nav bench: planner {source!r} needs a segmenter")
+    wall0 = time.perf_counter()
+    profile = load_robot(robot)
+    profile = replace(profile, lidar=replace(profile.lidar, azimuth_step_deg=config.lidar_azimuth_step,
+                                             rate_hz=config.lidar_rate))
+    camera = replace(profile.camera, width=config.camera_width, height=config.camera_height,
+                     rate_hz=config.camera_rate)
+    world = make_world(scenario, seed)
+    goal = trial_goal(world, profile, config)
+    session = SimSession(world, profile, seed=seed, camera=camera)
+    group_names = tuple(segmenter.grouping.group_names) if source in SEGMENTING else GROUP_NAMES
+    forbidden = group_names.index("forbidden") if "forbidden" in group_names else None
+    costmap = Costmap(node_costmap_config(robot, group_names, config.projection), robot=profile,
+                      camera=session.intrinsics)
+    planner_config = load_planner_config(robot)
+    planner_config = replace(planner_config, controller=replace(planner_config.controller,
+                                                                control_period=1.0 / config.control_rate))
+    nav = Navigator(profile, planner_config, input_timeout=config.input_timeout)
+    nav.set_goal(goal.x, goal.y, 0.0)
+
+    every = {"camera": _every(config.camera_rate, "camera"), "lidar": _every(config.lidar_rate, "LiDAR"),
+             "costmap": _every(config.costmap_rate, "costmap"), "replan": _every(config.replan_rate, "replan"),
+             "control": _every(config.control_rate, "control")}
+    lidar_phase = min(every["lidar"] - 1, 2)  # 40 ms after the camera, as the sensor schedule has it
+    straight = math.hypot(goal.x - world.start.x, goal.y - world.start.y)
+    limit_s = config.time_limit_factor * straight / planner_config.controller.cruise_speed + 30.0
+    dt = 1.0 / PHYSICS_HZ
+    result = TrialResult(scenario, seed, robot, source, straight_distance_m=straight)
+    stage = dict.fromkeys(("render", "segment", "lidar", "costmap", "planner"), 0.0)
+    xyz: list[tuple[float, float, float, float]] = []
+    false_regions: list[int] = []
+    fresh = False  # something went into the costmap since the planner last got it
+    command = (0.0, 0.0)
+    no_path_since = None
+    tick = 0
+    while True:
+        t = tick * dt
+        pose = session.pose
+        xyz.append((t, pose.x, pose.y, pose.z))
+        odom = session.odometry()
+        odom_matrix = odom.pose.matrix()
+        stamp_ns = int(round(t * 1e9))
+        if tick % every["camera"] == 0 and source != ELEVATION:
+            c0 = time.perf_counter()
+            rgb, class_ids = session.camera_frame()
+            c1 = time.perf_counter()
+            truth = groups_from_classes(class_ids)
+            if source == TRUTH:
+                mask = truth
+            else:
+                mask = segmenter(rgb)
+                false_regions.append(0 if forbidden is None else false_forbidden_regions(
+                    mask, _as_truth_ids(truth, group_names), forbidden, config.forbidden_min_pixels))
+            c2 = time.perf_counter()
+            costmap.update_mask(mask, stamp_ns, odom_matrix)
+            stage["render"] += c1 - c0
+            stage["segment"] += c2 - c1
+            stage["costmap"] += time.perf_counter() - c2
+            fresh = True
+        if tick % every["lidar"] == lidar_phase:
+            c0 = time.perf_counter()
+            points = session.lidar_scan()
+            c1 = time.perf_counter()
+            costmap.update_scan(points, stamp_ns + 1, odom_matrix)  # +1 ns: never the mask's stamp
+            stage["lidar"] += c1 - c0
+            stage["costmap"] += time.perf_counter() - c1
+            fresh = True
+        if tick % every["costmap"] == 0 and fresh:
+            c0 = time.perf_counter()
+            nav.set_costmap(costmap.grid("fused"), t)
+            stage["costmap"] += time.perf_counter() - c0
+            fresh = False
+        if tick % every["control"] == 0:
+            c0 = time.perf_counter()
+            nav.set_odometry(odom.pose.x, odom.pose.y, odom.pose.yaw, odom.linear[0], odom.angular[2], t)
+            if tick % every["replan"] == 0:
+                nav.replan(t)
+            cmd = nav.control(t)
+            stage["planner"] += time.perf_counter() - c0
+            command = (cmd.v, cmd.w)
+            if cmd.state == "goal_reached":
+                near = math.hypot(pose.x - goal.x, pose.y - goal.y) <= planner_config.controller.goal_tolerance + 0.1
+                result.outcome = REACHED if near else STOPPED_SHORT
+                break
+            no_path_since = (no_path_since if no_path_since is not None else t) if cmd.state == NO_PATH else None
+            if no_path_since is not None and t - no_path_since >= config.no_path_limit:
+                result.outcome = NO_PATH
+                break
+            if _stuck(xyz, t, config):
+                result.outcome = STUCK
+                break
+            if t >= limit_s:
+                result.outcome = TIMEOUT
+                break
+        events = session.step(command[0], command[1], dt)
+        if events:
+            result.events += [f"{e.time:.2f} s {e.kind} at ({e.x:.1f}, {e.y:.1f}) {e.detail}".rstrip() for e in events]
+            result.outcome = COLLISION if any(e.kind == "collision" for e in events) else WATER
+            tick += 1
+            pose = session.pose
+            xyz.append((tick * dt, pose.x, pose.y, pose.z))
+            break
+        tick += 1
+    track = np.asarray(xyz, float)
+    result.success = result.outcome == REACHED
+    result.sim_time_s = float(track[-1, 0])
+    result.path_length_m = path_length(track[:, 1:3])
+    result.roughness = trajectory_roughness(track[:, 1:4])
+    result.selection = trajectory_selection(world, track[:, 1:3])
+    result.frames = len(false_regions)
+    result.false_forbidden_frames = int(np.count_nonzero(np.asarray(false_regions) > 0))
+    result.stage_wall_s = {k: round(v, 3) for k, v in stage.items()}
+    result.trajectory = np.round(track[:: config.trajectory_every], 3).tolist()
+    if result.trajectory[-1] != np.round(track[-1], 3).tolist():
+        result.trajectory.append(np.round(track[-1], 3).tolist())
+    result.wall_time_s = time.perf_counter() - wall0
+    return result
+
+
+def _as_truth_ids(truth: np.ndarray, group_names: tuple[str, ...]) -> np.ndarray:
+    """The 6-group ground truth in the checkpoint's group ids (by name; other groups -> 255)."""
+    if tuple(group_names) == GROUP_NAMES:
+        return truth
+    table = np.full(256, 255, np.uint8)
+    for gid, name in enumerate(GROUP_NAMES):
+        if name in group_names:
+            table[gid] = group_names.index(name)
+    return table[truth]
+
+
+def _stuck(xyz: list, t: float, config: TrialConfig) -> bool:
+    """Moved less than stuck_distance in the last stuck_time seconds (poses are kept every tick)."""
+    if t < config.stuck_time:
+        return False
+    back = int(round(config.stuck_time * PHYSICS_HZ))
+    _, x0, y0, _ = xyz[-1 - back]
+    _, x1, y1, _ = xyz[-1]
+    return math.hypot(x1 - x0, y1 - y0) < config.stuck_distance

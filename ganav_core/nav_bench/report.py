@@ -1,0 +1,247 @@
+"""Figures of a benchmark run: per scenario and planner, the paper's table layout, JSON and PNGs.
+
+Aggregation (REFERENCE.md section 4): success rate = trials that reached the goal without a
+collision or entering water, over all trials; roughness and selection = mean over the trials
+(every trial's driven trajectory, successful or not); forbidden false positives = frames with a
+false forbidden region over all frames the planner segmented (pooled over its trials).
+"""
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .config import ELEVATION, GANAV, OUTCOMES, PLANNER_LABELS, SEGFORMER, SEGMENTING, TRUTH
+from .runner import BenchmarkRun
+
+# The paper's GA-Nav figures per scenario (REFERENCE.md section 4; real robots, >= 10 trials each).
+PAPER_SCENARIOS = ("walkway", "trail", "dirt_road", "off_road")
+PAPER_GANAV = {"success": (86, 77, 79, 71), "roughness": (0.098, 0.164, 0.211, 0.725),
+               "selection": (98, 96, 94, 81), "forbidden_fp": (0.88, 1.23, 3.17, 7.85)}
+METRICS = (("success", "Success rate (%)"), ("roughness", "Trajectory roughness (1/m, lower is smoother)"),
+           ("selection", "Trajectory selection (% of length on the most navigable surface)"),
+           ("forbidden_fp", "Forbidden false positives (% of frames)"))
+# Issue 8's targets, in points over the mean of the scenarios.
+TARGETS = {"success_over_elevation": 10.0, "selection_over_elevation": 30.0, "within_truth": 10.0,
+           "forbidden_fp_max": 5.0}
+PATH_COLOURS = {ELEVATION: (255, 140, 0), GANAV: (230, 30, 200), TRUTH: (30, 200, 255), SEGFORMER: (255, 255, 60)}
+
+
+def _mean(values) -> float | None:
+    a = np.asarray([v for v in values if v is not None and math.isfinite(v)], float)
+    return float(a.mean()) if a.size else None
+
+
+def cell_figures(results) -> dict:
+    """The figures of one (scenario, planner) cell from its trials."""
+    n = len(results)
+    frames = sum(r.frames for r in results)
+    segmenting = any(r.planner in SEGMENTING for r in results)
+    selection = _mean(r.selection for r in results)
+    outcomes = {o: sum(r.outcome == o for r in results) for o in OUTCOMES if any(r.outcome == o for r in results)}
+    return {
+        "trials": n,
+        "success": 100.0 * sum(r.success for r in results) / n if n else None,
+        "roughness": _mean(r.roughness for r in results),
+        "selection": None if selection is None else 100.0 * selection,
+        "forbidden_fp": (100.0 * sum(r.false_forbidden_frames for r in results) / frames
+                         if segmenting and frames else None),
+        "frames": frames,
+        "outcomes": outcomes,
+        "path_length_m": _mean(r.path_length_m for r in results),
+        "sim_time_s": _mean(r.sim_time_s for r in results),
+        "wall_time_per_trial_s": _mean(r.wall_time_s for r in results),
+    }
+
+
+def summarise(run: BenchmarkRun) -> dict:
+    """{"cells": {scenario: {planner: figures}}, "overall": {planner: mean over scenarios}, "targets": ...}"""
+    cells = {s: {p: cell_figures([r for r in run.results if r.scenario == s and r.planner == p])
+                 for p in run.planners} for s in run.scenarios}
+    overall = {p: {k: _mean(cells[s][p][k] for s in run.scenarios) for k, _ in METRICS} for p in run.planners}
+    for p in run.planners:
+        overall[p]["wall_time_per_trial_s"] = _mean(r.wall_time_s for r in run.results if r.planner == p)
+    return {"cells": cells, "overall": overall, "targets": check_targets(overall)}
+
+
+def check_targets(overall: dict) -> dict:
+    """Issue 8's targets on the means over the scenarios run; absent planners leave a target unchecked."""
+    out = {}
+    g, e, t = overall.get(GANAV), overall.get(ELEVATION), overall.get(TRUTH)
+
+    def verdict(value, ok):
+        return {"value": value, "met": bool(ok) if value is not None else None}
+
+    if g and e and g["success"] is not None and e["success"] is not None:
+        d = g["success"] - e["success"]
+        out["success_over_elevation"] = verdict(d, d >= TARGETS["success_over_elevation"])
+    if g and e and g["selection"] is not None and e["selection"] is not None:
+        d = g["selection"] - e["selection"]
+        out["selection_over_elevation"] = verdict(d, d >= TARGETS["selection_over_elevation"])
+    if g and t:
+        for k in ("success", "selection"):
+            if g[k] is not None and t[k] is not None:
+                d = t[k] - g[k]
+                out[f"{k}_within_truth"] = verdict(d, d <= TARGETS["within_truth"])
+    if g and g["forbidden_fp"] is not None:
+        out["forbidden_fp_max"] = verdict(g["forbidden_fp"], g["forbidden_fp"] < TARGETS["forbidden_fp_max"])
+    return out
+
+
+def _fmt(metric: str, value) -> str:
+    if value is None:
+        return "-"
+    return f"{value:.3f}" if metric == "roughness" else f"{value:.2f}" if metric == "forbidden_fp" else f"{value:.1f}"
+
+
+def table_rows(run: BenchmarkRun, summary: dict, missing_segformer: str | None = None) -> list[tuple[str, list]]:
+    """(metric title, rows) with rows = [label, value per scenario..., mean] in the paper's layout."""
+    blocks = []
+    columns = run.scenarios
+    for metric, title in METRICS:
+        rows = []
+        paper = [PAPER_GANAV[metric][PAPER_SCENARIOS.index(s)] if s in PAPER_SCENARIOS else None for s in columns]
+        paper_mean = _mean(paper)
+        rows.append(["paper: GA-Nav (real robot)"] + [_fmt(metric, v) for v in paper] + [_fmt(metric, paper_mean)])
+        for p in run.planners:
+            if metric == "forbidden_fp" and p not in SEGMENTING:
+                continue
+            values = [summary["cells"][s][p][metric] for s in columns]
+            rows.append([PLANNER_LABELS[p]] + [_fmt(metric, v) for v in values]
+                        + [_fmt(metric, summary["overall"][p][metric])])
+        if missing_segformer:
+            rows.append([PLANNER_LABELS[SEGFORMER], missing_segformer])  # a note instead of figures
+        blocks.append((title, rows))
+    return blocks
+
+
+def format_table(run: BenchmarkRun, summary: dict, missing_segformer: str | None = None) -> str:
+    header = ["planner"] + list(run.scenarios) + ["mean"]
+    lines = []
+    for title, rows in table_rows(run, summary, missing_segformer):
+        widths = [max(len(str(r[i])) for r in rows + [header]) for i in range(1)] + [11] * (len(header) - 1)
+        lines.append(title)
+        lines.append("".join(f"{h:<{widths[0] + 2}}" if i == 0 else f"{h:>{widths[i]}}" for i, h in enumerate(header)))
+        for r in rows:
+            if len(r) == 2:
+                lines.append(f"{r[0]:<{widths[0] + 2}}{r[1]}")
+                continue
+            lines.append("".join(f"{c:<{widths[0] + 2}}" if i == 0 else f"{c:>{widths[i]}}" for i, c in enumerate(r)))
+        lines.append("")
+    return "\n".join(lines)
+
+
+def format_outcomes(run: BenchmarkRun, summary: dict) -> str:
+    """How every cell's trials ended, e.g. `walkway  GA-Nav + elevation  reached 8, water 2`."""
+    lines = ["How the trials ended"]
+    for s in run.scenarios:
+        for p in run.planners:
+            cell = summary["cells"][s][p]
+            ends = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in cell["outcomes"].items())
+            lines.append(f"  {s:<10} {PLANNER_LABELS[p]:<28} {ends}")
+    return "\n".join(lines)
+
+
+def format_markdown(run: BenchmarkRun, summary: dict, missing_segformer: str | None = None) -> str:
+    header = ["metric / planner"] + list(run.scenarios) + ["mean"]
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for title, rows in table_rows(run, summary, missing_segformer):
+        lines.append(f"| **{title}** |" + " |" * (len(header) - 1))
+        for r in rows:
+            cells = r if len(r) > 2 else r + [""] * (len(header) - 2)
+            lines.append("| " + " | ".join(str(c) for c in cells) + " |")
+    return "\n".join(lines)
+
+
+def format_targets(summary: dict) -> str:
+    names = {"success_over_elevation": "GA-Nav success - elevation-only success >= 10 points",
+             "selection_over_elevation": "GA-Nav selection - elevation-only selection >= 30 points",
+             "success_within_truth": "ground-truth success - GA-Nav success <= 10 points",
+             "selection_within_truth": "ground-truth selection - GA-Nav selection <= 10 points",
+             "forbidden_fp_max": "GA-Nav forbidden false positives < 5 % of frames"}
+    lines = []
+    for key, label in names.items():
+        if key in summary["targets"]:
+            t = summary["targets"][key]
+            lines.append(f"- {label}: {t['value']:.1f} ({'met' if t['met'] else 'missed'})")
+    return "\n".join(lines)
+
+
+def write_json(path: Path, run: BenchmarkRun, summary: dict, extra: dict | None = None) -> None:
+    from ..config import config_to_dict
+
+    doc = {"scenarios": run.scenarios, "trials": run.trials, "robot": run.robot, "planners": run.planners,
+           "first_seed": run.first_seed, "workers": run.workers, "wall_time_s": run.wall_time_s,
+           "config": config_to_dict(run.config),
+           "checkpoints": {p: {"path": s.checkpoint, "backend": s.backend, "threads": s.threads,
+                               "variant": run.checkpoint_variants.get(p)} for p, s in run.segmenters.items()},
+           "paper_ganav": {k: dict(zip(PAPER_SCENARIOS, v)) for k, v in PAPER_GANAV.items()},
+           **summary, **(extra or {}), "trial_results": [r.to_dict() for r in run.results]}
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    Path(path).write_text(json.dumps(_plain(doc), indent=1, allow_nan=False))
+
+
+def _plain(value):
+    """JSON-ready: numpy scalars as numbers, NaN and infinities as null."""
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, (np.integer, np.bool_)):
+        return value.item()
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+def write_trajectory_pngs(out_dir: Path, run: BenchmarkRun, max_worlds: int = 3,
+                          pixels_per_m: float = 6.0) -> list[Path]:
+    """One PNG per scenario: the first `max_worlds` trial worlds from above, each planner's path in its colour."""
+    import cv2
+
+    from ..sim.preview import top_down_map
+    from ..sim.scenarios import make_world
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for scenario in run.scenarios:
+        tiles = []
+        for seed in sorted({r.seed for r in run.results if r.scenario == scenario})[:max_worlds]:
+            world = make_world(scenario, seed)
+            image = np.ascontiguousarray(top_down_map(world, None, pixels_per_m))
+            x0, y1 = world.origin[0], world.extent[3]
+            for r in run.results:
+                if r.scenario != scenario or r.seed != seed or len(r.trajectory) < 2:
+                    continue
+                xy = np.asarray(r.trajectory, float)[:, 1:3]
+                pts = np.stack([(xy[:, 0] - x0) * pixels_per_m, (y1 - xy[:, 1]) * pixels_per_m], 1)
+                pts = np.round(pts).astype(np.int32).reshape(-1, 1, 2)
+                cv2.polylines(image, [pts], False, (255, 255, 255), 4, cv2.LINE_AA)
+                cv2.polylines(image, [pts], False, PATH_COLOURS[r.planner], 2, cv2.LINE_AA)
+                if not r.success:  # where it ended, and how
+                    cv2.drawMarker(image, tuple(int(v) for v in pts[-1, 0]), PATH_COLOURS[r.planner],
+                                   cv2.MARKER_TILTED_CROSS, 12, 3)
+            cv2.putText(image, f"{scenario} seed {seed}", (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.55, (255, 255, 255), 2,
+                        cv2.LINE_AA)
+            tiles.append(image)
+        if not tiles:
+            continue
+        width = sum(t.shape[1] for t in tiles)
+        legend = np.full((22 * len(run.planners) + 30, width, 3), 255, np.uint8)
+        for i, p in enumerate(run.planners):
+            y = 18 + 22 * i
+            cv2.line(legend, (8, y - 4), (38, y - 4), PATH_COLOURS[p], 4, cv2.LINE_AA)
+            wins = sum(r.success for r in run.results if r.scenario == scenario and r.planner == p)
+            total = sum(1 for r in run.results if r.scenario == scenario and r.planner == p)
+            cv2.putText(legend, f"{PLANNER_LABELS[p]}: {wins}/{total} reached", (46, y), cv2.FONT_HERSHEY_SIMPLEX,
+                        0.4, (0, 0, 0), 1, cv2.LINE_AA)
+        cv2.putText(legend, "x: where a failed trial ended", (46, 18 + 22 * len(run.planners)),
+                    cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 1, cv2.LINE_AA)
+        picture = np.vstack([np.hstack(tiles), legend])
+        path = out_dir / f"nav_{scenario}.png"
+        cv2.imwrite(str(path), cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
+        written.append(path)
+    return written

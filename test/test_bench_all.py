@@ -1,0 +1,77 @@
+"""`ganav bench all`: the latency arithmetic by hand, stamps patched into CDR, and a tiny full run."""
+import json
+
+import numpy as np
+import pytest
+
+from ganav_core.checkpoint import save_checkpoint
+from ganav_core.cli import main
+from ganav_core.groups.grouping import load_grouping
+from ganav_core.model import build_model
+from ganav_ros.latency_bench import _merge, _restamp, _stamp_of, phase_figures
+
+MS = 1_000_000  # ns
+
+
+def test_latency_chain_by_hand():
+    frames = [0, 100 * MS, 200 * MS]
+    groups = [(60 * MS, 0), (270 * MS, 200 * MS), (275 * MS, 200 * MS)]  # frame 100 never answered; a duplicate
+    costmaps = [(50 * MS, 0), (80 * MS, 0), (300 * MS, 0)]
+    commands = [90 * MS, 150 * MS, 310 * MS, 400 * MS]
+    f = phase_figures(frames, groups, costmaps, commands, 0, 200 * MS)
+    # frame 0: mask 60 -> costmap 80 -> command 90; frame 200: mask 270 -> costmap 300 -> command 310
+    assert f["frames"] == 3 and f["answered"] == 2 and f["dropped_pct"] == pytest.approx(100 / 3)
+    assert f["camera_to_cmd_vel"]["median_ms"] == pytest.approx(100.0)
+    assert f["camera_to_groups"]["median_ms"] == pytest.approx(65.0)
+    assert f["groups_to_costmap"]["median_ms"] == pytest.approx(25.0)
+    assert f["costmap_to_cmd_vel"]["median_ms"] == pytest.approx(10.0)
+    late = phase_figures(frames, groups, costmaps[:2], commands, 0, 200 * MS)  # no costmap after frame 200's mask
+    assert late["camera_to_cmd_vel"]["median_ms"] == pytest.approx(90.0)
+    merged = _merge([f, late])
+    assert merged["frames"] == 6 and merged["dropped_pct"] == pytest.approx(100 / 3)
+    assert merged["camera_to_cmd_vel"]["median_ms"] == pytest.approx(95.0)
+
+
+def test_restamped_bytes_deserialise_with_the_new_stamp():
+    from ganav_core.bags import messages as m
+
+    store = m.typestore()
+    template = bytes(store.serialize_cdr(m.image_msg(np.zeros((4, 6, 3), np.uint8), 0, "camera_optical"), m.IMAGE))
+    stamp = 1_700_000_123_456_789_012
+    data = _restamp(template, stamp)
+    assert _stamp_of(data) == stamp and len(data) == len(template)
+    msg = store.deserialize_cdr(data, m.IMAGE)
+    assert m.stamp_ns(msg) == stamp and msg.width == 6 and msg.header.frame_id == "camera_optical"
+
+
+@pytest.fixture(scope="module")
+def tiny_checkpoint(tmp_path_factory):
+    import torch
+
+    torch.manual_seed(0)
+    meta = {"grouping": load_grouping("rugd_6").to_metadata(), "input_size": [240, 320]}
+    return save_checkpoint(tmp_path_factory.mktemp("ck") / "r32.pt", build_model(variant="ganav-r32", aux_heads=False),
+                           meta)
+
+
+def test_quick_report_has_every_part_measured(tmp_path, tiny_checkpoint, capsys):
+    out = tmp_path / "report"
+    assert main(["bench", "all", "--quick", "--out", str(out), "--checkpoint", str(tiny_checkpoint)]) == 0
+    text = (out / "benchmarks.md").read_text()
+    doc = json.loads((out / "all.json").read_text())
+    assert "not measured" not in text and "failed" not in text, text
+    for title in ("## Model", "## Segmenter", "## Stack latency over DDS", "## Costmap and planner",
+                  "## Synthetic sensors and bag replay", "## Time per part"):
+        assert title in text
+    results = doc["results"]
+    speed = results["model"]["speed"]
+    assert set(speed) == {"300x375", "240x320"}
+    assert all(r["img_per_s"] > 0 for size in speed.values() for r in size["results"])
+    assert all(r["over_base_mib"] > 10 for r in results["memory"]["rows"])  # weights + activations show up
+    stack = results["stack"]["stacks"][0]
+    for rate in ("10.0", "30.0"):
+        r = stack["by_rate"][rate]
+        assert r["answered"] >= 1 and 0 < r["camera_to_cmd_vel"]["median_ms"] < 5000
+    replay = results["stack"]["replay"]
+    assert replay["messages"] > 0 and replay["recorded"] >= 0.9 * replay["messages"] and replay["x_real_time"] > 0
+    assert doc["meta"]["cores"] >= 1 and doc["meta"]["started"]
