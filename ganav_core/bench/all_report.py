@@ -6,6 +6,8 @@ import os
 import platform
 from pathlib import Path
 
+from .machine import cpu_model, usable_cores
+
 # REFERENCE.md section 4: params (M), GFLOPs (mmcv MACs at 688 x 550), inference memory (MiB), img/s
 # on one RTX 2080.
 PAPER_MODEL = {"ganav-r8": (6.94, 18.69, 1415, 65.53), "ganav-r16": (6.57, 7.7, 1121, 76.20),
@@ -23,21 +25,13 @@ def environment() -> dict:
         ort = onnxruntime.__version__
     except ImportError:
         ort = "not installed"
-    cpu = platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     memory_gib = None
     try:
         memory_gib = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
     except (ValueError, OSError, AttributeError):
         pass
     cuda = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
-    return {"cpu": cpu, "cores": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+    return {"cpu": cpu_model(), "cores": usable_cores(),
             "memory_gib": memory_gib, "os": f"{platform.system()} {platform.release()}",
             "python": platform.python_version(), "torch": torch.__version__, "onnxruntime": ort,
             "opencv": cv2.__version__, "numpy": numpy.__version__, "cuda_device": cuda,

@@ -11,7 +11,6 @@ PNG of trajectories per scenario.
 """
 from __future__ import annotations
 
-import os
 import platform
 import time
 from pathlib import Path
@@ -116,13 +115,7 @@ def run(args) -> int:
 
 
 def machine_description() -> str:
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return f"{cpu}, {cores} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
+    from .machine import cpu_model, usable_cores
+
+    return (f"{cpu_model()}, {usable_cores()} cores, {platform.system()} {platform.release()}, "
+            f"Python {platform.python_version()}")
