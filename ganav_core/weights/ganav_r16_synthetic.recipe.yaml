@@ -1,0 +1,31 @@
+# The shipped checkpoint: GA-Nav-r16 trained on the synthetic worlds, on a 2-core CPU.
+# Data: ganav sim dataset --out data/sim_train --n 1600 --seed 1000 --width 640 --height 480
+#       ganav sim dataset --out data/sim_val --n 160 --seed 5000 --width 640 --height 480
+# (evaluation seeds 9000+ are never used here). Inference size 240 x 320, the node's default.
+name: synthetic_r16
+model: {variant: ganav-r16, backbone: mit-b0}
+data:
+  dataset: rugd
+  root: data/sim_train
+  train_split: all
+  val_split: all
+  val_root: data/sim_val
+  val_max_images: 80
+  grouping: rugd_6_sim
+  workers: 1
+  transform:
+    image_scale_wh: [320, 240]
+    ratio_range: [0.5, 2.0]
+    crop_size_hw: [192, 256]
+    cat_max_ratio: 0.75
+    test_scale_wh: [320, 240]
+optim: {lr: 0.02, momentum: 0.9, weight_decay: 0.0005, power: 0.9, min_lr: 0.0001, warmup_iters: 100}
+loss: {main_weight: 1.0, aux_weight: 0.4, ga_weight: 1.0}
+iterations: 2000
+batch_size: 8
+val_interval: 500
+checkpoint_interval: 100
+log_interval: 10
+threads: 1
+input_size: [240, 320]
+half_checkpoint: true
