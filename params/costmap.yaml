@@ -23,6 +23,7 @@ costmap_node:
       surface_fill_radius: 1.0     # m; elevation projection only
       occlusion_tolerance_px: 1.0  # elevation projection only
       # unseen_in_view_cost: 50    # cost for cells in view showing no ground group (unset: left as they are)
+      unprojected_groups: [obstacle]  # flat projection: above-ground groups, left to the LiDAR layer
     groups_topic: /ganav/groups
     camera_info_topic: /camera/camera_info   # "" to use the robot profile's camera
     points_topic: /lidar/points

@@ -197,3 +197,29 @@ def test_cell_statistics_equal_numpy_over_all_scans_merged():
         assert w["m2"][r, c] == pytest.approx(((z - z.mean()) ** 2).sum(), rel=1e-7)
         assert w["zmin"][r, c] == pytest.approx(z.min(), abs=1e-6)
         assert w["zmax"][r, c] == pytest.approx(z.max(), abs=1e-6)
+
+
+def test_a_canopy_above_the_clearance_is_left_out_and_a_trunk_is_kept():
+    rng = np.random.default_rng(7)
+    lidar_T_base = np.linalg.inv(base_from_lidar(JACKAL.lidar_mount))
+    clearance = Costmap(CostmapConfig(), robot=JACKAL).terrain.max_point_height_m
+
+    def scan(world):
+        return (lidar_T_base @ np.c_[world, np.ones(len(world))].T).T[:, :3]
+
+    ground = np.c_[rng.uniform(3.0, 3.4, (400, 2)), rng.normal(0.0, 0.005, 400)]  # 16 cells of flat ground
+    canopy = np.c_[rng.uniform(3.0, 3.4, (400, 2)), np.full(400, clearance + 0.3)]  # a crown over them
+    trunk = np.c_[np.full((50, 2), 3.55), np.linspace(0.0, 0.9 * clearance, 50)]  # rises from the ground
+    costmap = Costmap(CostmapConfig(), robot=JACKAL)
+    costmap.update_scan(scan(np.vstack([ground, canopy, trunk])), 1, np.eye(4))
+    w = costmap.window
+    rows, cols = w.geometry.cell_of(ground[:, 0], ground[:, 1])
+    cells = sorted(set(zip(rows.tolist(), cols.tolist())))
+    assert sum(w["count"][r, c] for r, c in cells) == 400  # the ground's points, no crown point
+    assert np.abs(w["mean"][rows, cols]).max() < 0.02
+    # The crown seen again alone, its cells' ground still fresh: still out.
+    costmap.update_scan(scan(canopy), 2, np.eye(4))
+    assert np.abs(w["mean"][rows, cols]).max() < 0.02
+    r, c = w.geometry.cell_of(3.55, 3.55)
+    assert w["count"][r, c] == 50 and w["zmax"][r, c] == pytest.approx(0.9 * clearance, abs=1e-5)
+    assert costmap.layer("elevation")[r, c] == 100  # the trunk is a step

@@ -179,3 +179,15 @@ def test_elevation_mode_costmap_uses_lidar_heights_and_beats_the_flat_plane(hill
         scored = (semantic >= 0) & (truth >= 0)
         scores[mode] = (semantic[scored] == truth[scored]).mean()
     assert scores["flat"] < 0.9 and scores["elevation"] >= 0.95
+
+
+def test_obstacle_pixels_are_left_to_the_lidar_in_flat_projection():
+    # A mask all "obstacle": on the flat plane every pixel below the horizon would become a lethal
+    # ground cell, the shadow of a tree stretching to max_range. By default none is painted.
+    obstacle = load_grouping("rugd_6").group_names.index("obstacle")
+    mask = np.full((CAMERA.height, CAMERA.width), obstacle, np.uint8)
+    default = _costmap()
+    assert default.update_mask(mask, 1, np.eye(4)) == 0 and (default.layer("semantic") == -1).all()
+    projected = _costmap(unprojected_groups=())
+    assert projected.update_mask(mask, 1, np.eye(4)) > 1000
+    assert set(np.unique(projected.layer("semantic"))) == {-1, 100}

@@ -140,21 +140,31 @@ def test_goal_beyond_the_window_becomes_the_boundary_cell_in_its_direction():
     assert np.allclose(plan.path[-1], plan.target) and np.allclose(plan.path[0], (0.0, 0.0))
 
 
-def test_blocked_exit_falls_back_to_the_reachable_boundary_cell_nearest_in_bearing():
+def test_blocked_exit_falls_back_to_the_boundary_cell_with_the_least_estimated_cost():
     data = np.zeros((100, 100), np.int8)
     data[30:70, 90:] = 100  # a lake on the east edge, where the ray would leave
+    data[:30, 60:] = 60  # costly ground south-east of it (rows grow with y): the cheaper way round is north
     grid = CostGrid(data, 0.1, -5.0, -5.0)
     config = SearchConfig()
     pgrid = prepare_grid(grid, config, JACKAL)
-    plan = plan_path(pgrid, (0.0, 0.0), (40.0, 0.0), config)
+    goal = (40.0, 0.0)
+    plan = plan_path(pgrid, (0.0, 0.0), goal, config)
     assert plan.ok
-    row, col = grid.world_to_cell(*plan.target)
-    assert not pgrid.blocked[row, col]
-    assert int(row) in (0, 99) or int(col) in (0, 99)
-    # Nearest in bearing: just past the inflated lake's corner, on the east edge.
-    free_east = np.nonzero(~pgrid.blocked[:, 99])[0]
-    bearings = np.abs(np.arctan2(grid.cell_to_world(free_east, 99)[1], 4.95))
-    assert abs(math.atan2(plan.target[1], plan.target[0])) == pytest.approx(bearings.min(), abs=1e-6)
+    row, col = (int(v) for v in grid.world_to_cell(*plan.target))
+    assert not pgrid.blocked[row, col] and (row in (0, 99) or col in (0, 99))
+    # Oracle: every reachable border cell's least cost (scipy's Dijkstra on the same graph) plus the
+    # straight line on to the goal; the plan's target must reach the minimum.
+    border = [(r, c) for r in range(100) for c in range(100) if (r in (0, 99) or c in (0, 99))
+              and not pgrid.blocked[r, c]]
+    start = tuple(int(v) for v in grid.world_to_cell(0.0, 0.0))
+
+    def estimate(cell):
+        x, y = grid.cell_to_world(*cell)
+        return scipy_optimum(pgrid.traversal, 0.1, start, cell) + math.hypot(goal[0] - x, goal[1] - y)
+
+    best = min(estimate(cell) for cell in border[::7] + [(row, col)])
+    assert estimate((row, col)) == pytest.approx(best, rel=1e-6)
+    assert row >= 70  # north of the lake, not through the costly south-east
 
 
 def test_goal_in_a_lethal_cell_snaps_to_the_nearest_free_cell_within_the_tolerance():

@@ -76,6 +76,10 @@ class CostmapConfig:
     # Cells in view whose pixels have no cost (background, void): None leaves them as they were;
     # a cost marks "looked and saw nothing navigable" (e.g. 50), -1 clears them to unknown.
     unseen_in_view_cost: int | None = None
+    # Flat projection: groups that stand above the ground (trees, poles, bushes). The ground-plane
+    # homography would paint each one as a lethal shadow stretching behind it to max_range, so
+    # their pixels are not projected; the LiDAR elevation layer measures them where they stand.
+    unprojected_groups: tuple[str, ...] = ("obstacle",)
     point_min_range: float = field(default=0.4, metadata={"min": 0.0, "max": 100.0})  # m from the LiDAR
     point_max_range: float = field(default=20.0, metadata={"min": 0.5, "max": 500.0})
     self_filter_margin: float = field(default=0.1, metadata={"min": 0.0, "max": 2.0})  # m round the footprint

@@ -43,7 +43,12 @@ class Costmap:
         self.robot = robot if robot is not None else load_robot(config.robot)
         self.terrain = terrain if terrain is not None else load_robot_section(config.robot, TerrainCosts, "costmap")
         self.cost_table = self.terrain.cost_table(config.group_names)
+        if config.projection == "flat":  # names the grouping lacks are ignored (rugd_4 has no 'obstacle')
+            for gid, name in enumerate(config.group_names):
+                if name in config.unprojected_groups:
+                    self.cost_table[gid] = UNKNOWN
         self.base_T_lidar = base_from_lidar(self.robot.lidar_mount)
+        self._floor: np.ndarray | None = None  # per-cell lowest point of a scan (reused)
         self.base_T_camera = base_from_camera(self.robot.camera_mount)
         margin = config.self_filter_margin
         self.point_filter = PointFilter(
@@ -123,9 +128,26 @@ class Costmap:
         inside = (row >= 0) & (row < geometry.rows) & (col >= 0) & (col < geometry.cols)
         flat = (row[inside] * geometry.cols + col[inside]).astype(np.int64)
         before = self.now - self.config.decay_time if self.config.decay_time > 0 else -np.inf
-        ElevationStats.merge(self.window.layers, flat, z[inside], stamp_ns * 1e-9, before)
+        z_in = z[inside]
+        under = self._below_clearance(flat, z_in, before)
+        ElevationStats.merge(self.window.layers, flat[under], z_in[under], stamp_ns * 1e-9, before)
         self._terms = None
         return ScanSummary(received=len(points), kept=int(bx.size), in_window=int(flat.size), non_finite=non_finite)
+
+    def _below_clearance(self, flat: np.ndarray, z: np.ndarray, stale_before: float) -> np.ndarray:
+        """Points at most the robot's clearance (max_point_height_m) above their cell's lowest point,
+        this scan's or a still-fresh earlier one's: tree crowns and branches the robot passes under
+        stay out of the heights, while a trunk, rock or wall rising from the ground stays in."""
+        size = self.window.layers["zmin"].size
+        if self._floor is None or self._floor.size != size:
+            self._floor = np.empty(size, np.float64)
+        floor = self._floor
+        floor.fill(np.inf)
+        np.minimum.at(floor, flat, z)
+        stored = self.window.layers["zmin"].reshape(-1)[flat]
+        fresh = self.window.layers["elevation_stamp"].reshape(-1)[flat] >= stale_before
+        lowest = np.where(fresh, np.minimum(floor[flat], stored), floor[flat])
+        return z <= lowest + self.terrain.max_point_height_m
 
     def update_mask(self, mask: np.ndarray, stamp_ns: int, odom_T_base: np.ndarray) -> int:
         """Add a group mask (HxW uint8 group ids, the camera's size) seen from odom_T_base;

@@ -6,9 +6,10 @@ i.e. step length x (1 + w x cost / 100) with the mean cost of the two cells (the
 so a path's cost does not depend on its direction). Blocked cells (lethal, or inflated) are
 impassable. The search is skimage's MCP_Geometric, which implements exactly this cost.
 
-A goal outside the window becomes the reachable boundary cell in the goal's direction; so does a
-goal in the window cut off from the robot inside it, when its side reaches the window's edge (it
-may connect beyond); a goal walled off within the window is no path. A goal in a blocked cell
+A goal outside the window becomes the reachable boundary cell in the goal's direction, or where
+that is blocked, the one with the least estimated cost to the goal; so does a goal in the window
+cut off from the robot inside it, when its side reaches the window's edge (it may connect beyond);
+a goal walled off within the window is no path. A goal in a blocked cell
 becomes the nearest free reachable cell within a tolerance; a robot inside inflated cells starts
 from the nearest free cell. No path is a result (`Plan.status`), not an exception.
 """
@@ -90,14 +91,21 @@ def nearest_cell(candidates: np.ndarray, cell: tuple[int, int], radius_cells: fl
     return int(rows[best] + r0), int(cols[best] + c0)
 
 
-def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, reachable: np.ndarray) -> tuple[int, int] | None:
-    """The reachable border cell where the ray robot -> goal leaves the window, else the reachable
-    border cell whose bearing from the robot is closest to the goal's (TERP's goal beyond the map)."""
+def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray) -> tuple[int, int] | None:
+    """The reachable border cell where the ray robot -> goal leaves the window; when that one is
+    blocked or cut off, the reachable border cell with the least estimated cost to the goal: its
+    least cost from the robot plus the straight line on to the goal at the cheapest ground's price
+    (A*'s optimistic estimate). Unlike the cell nearest in bearing, this choice does not jump to the
+    window's far side whenever the costmap changes, so the robot does not turn back and forth."""
     grid = pgrid.grid
     rows, cols = grid.shape
     res = grid.resolution
     sx, sy = float(start_xy[0]), float(start_xy[1])
     dx, dy = float(goal_xy[0]) - sx, float(goal_xy[1]) - sy
+    border = np.zeros(grid.shape, bool)
+    border[[0, -1], :] = True
+    border[:, [0, -1]] = True
+    border &= np.isfinite(cumulative)
     # Ray against the rectangle of border-cell centres.
     lo_x, hi_x = grid.origin_x + 0.5 * res, grid.origin_x + (cols - 0.5) * res
     lo_y, hi_y = grid.origin_y + 0.5 * res, grid.origin_y + (rows - 0.5) * res
@@ -110,10 +118,6 @@ def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, reachable: np.ndarray)
         t = min(t, (hi_y - sy) / dy)
     elif dy < -1e-12:
         t = min(t, (lo_y - sy) / dy)
-    border = np.zeros(grid.shape, bool)
-    border[[0, -1], :] = True
-    border[:, [0, -1]] = True
-    border &= reachable
     if math.isfinite(t):
         row, col = grid.world_to_cell(sx + max(t, 0.0) * dx, sy + max(t, 0.0) * dy)
         exit_cell = (int(np.clip(row, 0, rows - 1)), int(np.clip(col, 0, cols - 1)))
@@ -123,8 +127,8 @@ def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, reachable: np.ndarray)
     if rr.size == 0:
         return None
     bx, by = grid.cell_to_world(rr, cc)
-    off = np.arctan2(by - sy, bx - sx) - math.atan2(dy, dx)
-    best = int(np.argmin(np.abs(np.arctan2(np.sin(off), np.cos(off)))))
+    estimate = cumulative[rr, cc] + np.hypot(float(goal_xy[0]) - bx, float(goal_xy[1]) - by)
+    best = int(np.argmin(estimate))
     return int(rr[best]), int(cc[best])
 
 
@@ -158,12 +162,16 @@ def plan_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) -> P
         if labels[goal] not in border:
             return Plan(NO_PATH, goal_in_window=True, detail="the goal is walled off from the robot")
         final = False  # cut off inside the window, but its side may connect beyond it
-    if not final:
-        goal = boundary_cell(pgrid, start_xy, goal_xy, reachable)
+    if final:
+        cells, cost = least_cost_cells(pgrid.traversal, res, start, goal)
+    else:
+        mcp = MCP_Geometric(pgrid.traversal, fully_connected=True, sampling=(res, res))
+        cumulative, _ = mcp.find_costs([start])
+        goal = boundary_cell(pgrid, start_xy, goal_xy, cumulative)
         moved = True
         if goal is None:
             return Plan(NO_PATH, goal_in_window=in_window, detail="no reachable boundary cell towards the goal")
-    cells, cost = least_cost_cells(pgrid.traversal, res, start, goal)
+        cells, cost = np.asarray(mcp.traceback(goal), np.int64), float(cumulative[goal])
     if not len(cells):  # cannot happen for a reachable goal; kept as a result, not an exception
         return Plan(NO_PATH, goal_in_window=in_window, detail="the search found no path")
     gx, gy = grid.cell_to_world(goal[0], goal[1])
