@@ -165,12 +165,18 @@ def test_bad_frames_are_counted_and_valid_ones_still_segmented(checkpoint):
         truncated.data = truncated.data[:1000]
         row_padded = _image(good, now())
         row_padded.step, row_padded.data = padded.shape[1], padded.tobytes()
+        # Warm up until a mask comes back (DDS may lose the first frames while discovery settles).
+        while not wait_for(lambda: len(listener.masks) > 0, 1.0):
+            pub.publish(_image(good, now()))
+        time.sleep(0.5)
+        listener.masks.clear()
         stream = [_image(good, now()), wrong_encoding, zero, row_padded, short_step, truncated,
                   _image(cv2.cvtColor(good, cv2.COLOR_RGB2BGR), now(), "bgr8")]
         for msg in stream:
             pub.publish(msg)
             time.sleep(0.4)  # slower than the node: no frame is dropped for load
         assert wait_for(lambda: int(listener.last_values().get("bad_messages", -1)) == 4, 5)
+        assert wait_for(lambda: len(listener.masks) == 3, 10)  # the last one may still be in flight
         assert proc.poll() is None  # still running
         values = listener.last_values()
     assert len(listener.masks) == 3 and int(values["dropped"]) == 0
