@@ -93,9 +93,10 @@ def test_sample_bag_costs_the_dirt_trail_as_rough_ground(tmp_path, monkeypatch):
     assert (grid.data[classes == DIRT] >= 0).sum() > 1000
 
 
-def _walkway_bag(path: Path, seconds: float = 1.5, images: bool = False) -> tuple:
+def _walkway_bag(path: Path, seconds: float = 1.5, images: bool = False, compressed: bool = False) -> tuple:
     """A Jackal standing on the walkway of `walkway` seed 3, looking across grass at the pond
-    (`images`: also the camera frames, for a run through segmentation_node)."""
+    (`images`: also the camera frames, for a run through segmentation_node; `compressed`: as JPEG
+    on /camera/image_raw/compressed)."""
     world = make_world("walkway", 3)
     robot = load_robot("jackal")
     x, y = world.route[611]
@@ -112,7 +113,10 @@ def _walkway_bag(path: Path, seconds: float = 1.5, images: bool = False) -> tupl
                 bag.write("/camera/camera_info", m.CAMERA_INFO, m.camera_info_msg(session.intrinsics, stamp,
                                                                                    "camera_optical"), stamp)
                 bag.write("/ganav/groups_gt", m.IMAGE, m.image_msg(groups, stamp, "camera_optical", "mono8"), stamp)
-                if images:
+                if images and compressed:
+                    bag.write("/camera/image_raw/compressed", m.COMPRESSED_IMAGE,
+                              m.compressed_image_msg(rgb, stamp, "camera_optical"), stamp)
+                elif images:
                     bag.write("/camera/image_raw", m.IMAGE, m.image_msg(rgb, stamp, "camera_optical"), stamp)
             if tick % 5 == 2:
                 cloud = m.pointcloud_msg(session.lidar_scan(), stamp, "lidar")

@@ -15,16 +15,18 @@ from ganav_ros.replay import replay  # noqa: E402
 
 
 def test_camera_to_costmap_through_both_nodes(tmp_path, monkeypatch):
-    world, pose = _walkway_bag(tmp_path / "walkway", seconds=3.0, images=True)
+    # JPEG frames: bursts of raw 922 kB frames lose most of them inside DDS on a loaded 2-core host
+    # (docs/benchmarks.md), which would test the transport, not the two nodes.
+    world, pose = _walkway_bag(tmp_path / "walkway", seconds=3.0, images=True, compressed=True)
     domain = unique_domain()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    seg = node_process("ganav_ros.segmentation_node", {"threads": 1}, domain)
+    seg = node_process("ganav_ros.segmentation_node", {"threads": 1, "compressed": True}, domain)
     cost = node_process("ganav_ros.costmap_node", {}, domain, ["--ros-args", "--params-file", str(PARAMS_FILE)])
     with seg as seg_proc, cost as cost_proc:
         wait_for_line(seg_proc, "segmenting")
         wait_for_line(cost_proc, "cells of")
-        replay(tmp_path / "walkway", rate=0.5, topics=["/camera/image_raw", "/camera/camera_info", "/lidar/points",
-                                                        "/odom"],
+        replay(tmp_path / "walkway", rate=0.5, topics=["/camera/image_raw/compressed", "/camera/camera_info",
+                                                        "/lidar/points", "/odom"],
                record=tmp_path / "rec", record_topics=["/ganav/costmap", "/ganav/groups"], progress=False,
                settle=2.0, wait=10.0)
     masks = list(read_messages(tmp_path / "rec", ["/ganav/groups"]))
