@@ -5,9 +5,12 @@ import math
 import numpy as np
 import pytest
 
+from ganav_core.checkpoint import load_checkpoint
 from ganav_core.cli import main
-from ganav_core.groups import GROUP_NAMES
+from ganav_core.inference import SHIPPED_CHECKPOINT
+from ganav_core.groups import GROUP_NAMES, RUGD_CLASS_ID, load_grouping
 from ganav_core.nav_bench import OUTCOMES, TrialConfig, TrialResult, run_trial
+from ganav_core.nav_bench.loop import TruthLabeller
 from ganav_core.nav_bench.report import cell_figures, format_markdown, format_table, summarise, write_json
 from ganav_core.nav_bench.runner import BenchmarkRun, run_benchmark
 from ganav_core.sim.nav_metrics import false_forbidden_regions, forbidden_false_positive_rate, trajectory_roughness
@@ -65,8 +68,7 @@ class StubSegmenter:
     """All smooth, with a 20 x 20 forbidden square in the sky on every other frame: the loop must
     score exactly those frames as false positives (the sky never holds water)."""
 
-    class grouping:
-        group_names = GROUP_NAMES
+    grouping = load_grouping("rugd_6")
 
     def __init__(self):
         self.calls = 0
@@ -87,6 +89,25 @@ def test_segmenting_trial_counts_false_forbidden_frames():
     assert r.false_forbidden_frames == (stub.calls + 1) // 2
     figures = r.to_dict(with_trajectory=False)
     assert figures["forbidden_false_positive"] == pytest.approx(r.false_forbidden_frames / r.frames)
+
+
+def test_truth_labeller_groups_classes_by_the_given_grouping():
+    names = ["dirt", "grass", "water", "rock", "sky", "tree"]
+    classes = np.array([[RUGD_CLASS_ID[n] for n in names] + [255]], np.uint8)  # 255: void (map edge)
+    g = {n: GROUP_NAMES.index(n) for n in GROUP_NAMES}
+    by_hand = {  # dirt, grass, water, rock, sky, tree, void
+        None: [g["rough"], g["rough"], g["forbidden"], g["bumpy"], g["background"], g["obstacle"], 255],
+        "rugd_6_sim_dirt_smooth": [g["smooth"], g["rough"], g["forbidden"], g["bumpy"], g["background"],
+                                   g["obstacle"], 255],
+        # five groups (background smooth rough forbidden obstacle): rock is forbidden there
+        "rugd_6_small_robot": [2, 2, 3, 3, 0, 4, 0],
+        # another dataset's grouping: rugd_6's groups by name (RELLIS-3D has the six names)
+        "rellis_6": [g["rough"], g["rough"], g["forbidden"], g["bumpy"], g["background"], g["obstacle"], 255],
+    }
+    for name, expected in by_hand.items():
+        labeller = TruthLabeller(load_grouping(name) if name else None)
+        assert labeller(classes)[0].tolist() == expected, name
+    assert TruthLabeller().group_names == GROUP_NAMES
 
 
 def test_workers_give_the_same_trials_as_one_process():
@@ -140,6 +161,7 @@ def test_cli_runs_one_ground_truth_trial_with_figures_in_range(tmp_path, capsys)
                  "--goal-fraction", "0.05", "--json", str(out), "--quiet"]) == 0
     doc = json.loads(out.read_text())
     assert doc["cells"]["walkway"]["truth"]["success"] == 100.0
+    assert doc["truth_grouping"] == load_checkpoint(SHIPPED_CHECKPOINT).meta["grouping"]["name"]
     r = doc["trial_results"][0]
     assert r["outcome"] == "reached" and r["success"] and not r["events"]
     track = np.asarray(r["trajectory"])
@@ -155,7 +177,9 @@ def test_cli_runs_one_ground_truth_trial_with_figures_in_range(tmp_path, capsys)
 
 def test_cli_rejects_bad_input_in_one_line(capsys):
     for argv, words in ((["--trials", "0"], "at least 1"), (["--scenarios", "moon"], "moon"),
-                        (["--planners", "segformer"], "no trained segformer-b0 checkpoint")):
+                        (["--planners", "segformer"], "no trained segformer-b0 checkpoint"),
+                        (["--truth-grouping", "rellis_6"], "render RUGD classes"),
+                        (["--truth-grouping", "no_such_grouping"], "no_such_grouping")):
         assert main(["bench", "nav", *argv]) == 2
         err = capsys.readouterr().err
         assert words in err and len(err.strip().splitlines()) == 1

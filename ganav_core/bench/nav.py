@@ -33,6 +33,8 @@ def add_arguments(p) -> None:
                    help=f"of {', '.join(PLANNERS)} (default: elevation ganav truth, + segformer with its checkpoint)")
     p.add_argument("--checkpoint", default=None, help="GA-Nav checkpoint (default: the shipped one)")
     p.add_argument("--segformer-checkpoint", default=None, help="a trained segformer-b0 checkpoint")
+    p.add_argument("--truth-grouping", default=None, metavar="NAME|FILE",
+                   help="RUGD grouping the ground-truth planner drives on (default: the GA-Nav checkpoint's)")
     p.add_argument("--backend", choices=["onnxruntime", "torch"], default="onnxruntime")
     p.add_argument("--threads", type=int, default=1, help="inference threads per worker (default 1)")
     p.add_argument("--workers", type=int, default=1, help="trial processes in parallel (default 1)")
@@ -47,10 +49,10 @@ def add_arguments(p) -> None:
 
 
 def build_run_inputs(args):
-    """(planners, segmenter specs, TrialConfig, note for a missing segformer) from the arguments."""
+    """(planners, segmenter specs, TrialConfig, note for a missing segformer, truth grouping) from the arguments."""
     from ..config import load_config
     from ..inference import default_checkpoint
-    from ..nav_bench.config import GANAV, PLANNERS, SEGFORMER, TrialConfig
+    from ..nav_bench.config import GANAV, PLANNERS, SEGFORMER, TRUTH, TrialConfig
     from ..nav_bench.runner import SegmenterSpec, check_choices
 
     planners = args.planners or [p for p in PLANNERS if p != SEGFORMER or args.segformer_checkpoint]
@@ -69,7 +71,29 @@ def build_run_inputs(args):
     config = load_config(TrialConfig, {"camera_rate": args.camera_rate, "projection": args.projection,
                                        "goal_route_fraction": args.goal_fraction}, where="bench nav")
     missing = None if SEGFORMER in planners else NO_SEGFORMER
-    return planners, specs, config, missing
+    return planners, specs, config, missing, truth_grouping(args) if TRUTH in planners else None
+
+
+def truth_grouping(args):
+    """--truth-grouping, or else the GA-Nav checkpoint's grouping: the truth row is its upper bound."""
+    from ..checkpoint import load_checkpoint
+    from ..groups import Grouping, load_grouping
+    from ..inference import default_checkpoint
+
+    if args.truth_grouping:
+        grouping = load_grouping(args.truth_grouping)
+    else:
+        path = args.checkpoint or default_checkpoint()
+        if not Path(path).is_file():
+            raise GanavError(f"{path}: checkpoint not found (its grouping is the truth planner's)")
+        meta = load_checkpoint(path).meta
+        if "grouping" not in meta:
+            raise GanavError(f"{path}: the checkpoint names no grouping; pass --truth-grouping")
+        grouping = Grouping.from_metadata(meta["grouping"])
+    if grouping.dataset != "rugd":
+        raise GanavError(f"--truth-grouping: {grouping.name} groups {grouping.dataset} classes; "
+                         "the synthetic worlds render RUGD classes")
+    return grouping
 
 
 def run(args) -> int:
@@ -77,7 +101,7 @@ def run(args) -> int:
                                     write_json, write_trajectory_pngs)
     from ..nav_bench.runner import run_benchmark
 
-    planners, specs, config, missing = build_run_inputs(args)
+    planners, specs, config, missing, truth = build_run_inputs(args)
 
     def progress(done: int, total: int, r) -> None:
         if not args.quiet:
@@ -87,11 +111,12 @@ def run(args) -> int:
 
     started = time.strftime("%Y-%m-%d %H:%M")
     run_ = run_benchmark(args.scenarios, args.trials, args.robot, planners, specs, config, args.seed, args.workers,
-                         progress)
+                         progress, truth)
     summary = summarise(run_)
     print(f"\nNavigation in the synthetic worlds: {args.robot}, {args.trials} trials per scenario (seeds {args.seed}.."
           f"{args.seed + args.trials - 1}), camera {config.camera_width}x{config.camera_height} at "
-          f"{config.camera_rate:g} Hz, LiDAR {config.lidar_rate:g} Hz")
+          f"{config.camera_rate:g} Hz, LiDAR {config.lidar_rate:g} Hz"
+          + (f"; ground truth grouped by {truth.name}" if truth else ""))
     print(format_table(run_, summary, missing))
     print(format_outcomes(run_, summary) + "\n")
     print(format_targets(summary))

@@ -21,7 +21,7 @@ from ..costmap import Costmap, CostmapConfig
 from ..config import load_config_file
 from ..errors import GanavError
 from ..paths import params_dir
-from ..groups import GROUP_NAMES
+from ..groups import GROUP_NAMES, Grouping
 from ..planner import Navigator, load_planner_config
 from ..robots import load_robot
 from ..sim.expert import expert_route, route_point
@@ -89,8 +89,12 @@ def trial_goal(world, profile, config: TrialConfig) -> Pose2D:
 
 
 def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELEVATION, segmenter=None,
-              config: TrialConfig = TrialConfig()) -> TrialResult:
-    """Drive one trial to its end (goal, collision, water, no path, stuck or time limit)."""
+              config: TrialConfig = TrialConfig(), truth_grouping: Grouping | None = None) -> TrialResult:
+    """Drive one trial to its end (goal, collision, water, no path, stuck or time limit).
+
+    `truth_grouping` groups the renderer's RUGD classes for the ground-truth planner (default
+    rugd_6); a segmenting planner is scored against its own checkpoint's grouping.
+    """
     if source not in PLANNERS:
         raise GanavError(f"nav bench: unknown planner {source!r}; use one of {', '.join(PLANNERS)}")
     if source in SEGMENTING and segmenter is None:
@@ -104,7 +108,8 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
     world = make_world(scenario, seed)
     goal = trial_goal(world, profile, config)
     session = SimSession(world, profile, seed=seed, camera=camera)
-    group_names = tuple(segmenter.grouping.group_names) if source in SEGMENTING else GROUP_NAMES
+    truth_groups = TruthLabeller(segmenter.grouping if source in SEGMENTING else truth_grouping)
+    group_names = truth_groups.group_names
     forbidden = group_names.index("forbidden") if "forbidden" in group_names else None
     costmap = Costmap(node_costmap_config(robot, group_names, config.projection), robot=profile,
                       camera=session.intrinsics)
@@ -140,13 +145,13 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
             c0 = time.perf_counter()
             rgb, class_ids = session.camera_frame()
             c1 = time.perf_counter()
-            truth = groups_from_classes(class_ids)
+            truth = truth_groups(class_ids)
             if source == TRUTH:
                 mask = truth
             else:
                 mask = segmenter(rgb)
                 false_regions.append(0 if forbidden is None else false_forbidden_regions(
-                    mask, _as_truth_ids(truth, group_names), forbidden, config.forbidden_min_pixels))
+                    mask, truth, forbidden, config.forbidden_min_pixels))
             c2 = time.perf_counter()
             costmap.update_mask(mask, stamp_ns, odom_matrix)
             stage["render"] += c1 - c0
@@ -213,15 +218,27 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
     return result
 
 
-def _as_truth_ids(truth: np.ndarray, group_names: tuple[str, ...]) -> np.ndarray:
-    """The 6-group ground truth in the checkpoint's group ids (by name; other groups -> 255)."""
-    if tuple(group_names) == GROUP_NAMES:
-        return truth
-    table = np.full(256, 255, np.uint8)
-    for gid, name in enumerate(GROUP_NAMES):
-        if name in group_names:
-            table[gid] = group_names.index(name)
-    return table[truth]
+class TruthLabeller:
+    """Ground-truth group ids of the renderer's RUGD class ids, in `grouping`'s ids.
+
+    A RUGD grouping applies its own class table (so a grouping that moves a class moves it in the
+    truth too); a grouping of another dataset gets rugd_6's groups mapped by group name (groups it
+    lacks -> 255, ignored); None means rugd_6. The class-id table is built once per trial.
+    """
+
+    def __init__(self, grouping: Grouping | None = None) -> None:
+        self.group_names = tuple(grouping.group_names) if grouping is not None else GROUP_NAMES
+        if grouping is not None and grouping.dataset == "rugd":
+            self._lut = grouping.lut
+            return
+        by_name = np.full(256, 255, np.uint8)  # rugd_6 group id -> this grouping's id
+        for gid, name in enumerate(GROUP_NAMES):
+            if name in self.group_names:
+                by_name[gid] = self.group_names.index(name)
+        self._lut = by_name[groups_from_classes(np.arange(256, dtype=np.uint8))]
+
+    def __call__(self, class_ids: np.ndarray) -> np.ndarray:
+        return self._lut[class_ids]
 
 
 def _stuck(xyz: list, t: float, config: TrialConfig) -> bool:

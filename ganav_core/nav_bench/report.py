@@ -177,6 +177,7 @@ def write_json(path: Path, run: BenchmarkRun, summary: dict, extra: dict | None 
            "config": config_to_dict(run.config),
            "checkpoints": {p: {"path": s.checkpoint, "backend": s.backend, "threads": s.threads,
                                "variant": run.checkpoint_variants.get(p)} for p, s in run.segmenters.items()},
+           "truth_grouping": run.truth_grouping.name if run.truth_grouping is not None else "rugd_6",
            "paper_ganav": {k: dict(zip(PAPER_SCENARIOS, v)) for k, v in PAPER_GANAV.items()},
            **summary, **(extra or {}), "trial_results": [r.to_dict() for r in run.results]}
     Path(path).parent.mkdir(parents=True, exist_ok=True)

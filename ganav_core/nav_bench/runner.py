@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Callable
 
 from ..errors import GanavError
+from ..groups import Grouping
 from ..sim.world import SCENARIOS
 from .config import PLANNERS, SEGFORMER, SEGMENTING, TrialConfig
 from .loop import TrialResult, run_trial
@@ -48,6 +49,7 @@ class BenchmarkRun:
     wall_time_s: float = 0.0
     workers: int = 1
     checkpoint_variants: dict[str, str] = field(default_factory=dict)
+    truth_grouping: Grouping | None = None  # the ground-truth planner's; None: rugd_6
 
 
 _worker_segmenters: dict = {}  # per process: SegmenterSpec -> Segmenter
@@ -62,13 +64,13 @@ def _limit_threads(threads: int) -> None:
 
 
 def _run_task(task) -> TrialResult:
-    scenario, seed, robot, planner, spec, config = task
+    scenario, seed, robot, planner, spec, config, truth_grouping = task
     segmenter = None
     if spec is not None:
         if spec not in _worker_segmenters:
             _worker_segmenters[spec] = spec.build()
         segmenter = _worker_segmenters[spec]
-    return run_trial(scenario, seed, robot, planner, segmenter, config)
+    return run_trial(scenario, seed, robot, planner, segmenter, config, truth_grouping)
 
 
 @contextlib.contextmanager
@@ -101,8 +103,16 @@ def check_choices(scenarios: list[str], planners: list[str], trials: int, worker
 def run_benchmark(scenarios: list[str], trials: int, robot: str = "jackal", planners: list[str] | None = None,
                   segmenters: dict[str, SegmenterSpec] | None = None, config: TrialConfig = TrialConfig(),
                   first_seed: int = 1, workers: int = 1,
-                  progress: Callable[[int, int, TrialResult], None] | None = None) -> BenchmarkRun:
-    """Run every (scenario, seed, planner) trial; results in scenario, seed, planner order."""
+                  progress: Callable[[int, int, TrialResult], None] | None = None,
+                  truth_grouping: Grouping | None = None) -> BenchmarkRun:
+    """Run every (scenario, seed, planner) trial; results in scenario, seed, planner order.
+
+    `truth_grouping` (a RUGD grouping; None: rugd_6) is what the ground-truth planner drives on:
+    give it the GA-Nav checkpoint's grouping so that row is that segmentation's upper bound.
+    """
+    if truth_grouping is not None and truth_grouping.dataset != "rugd":
+        raise GanavError(f"truth grouping {truth_grouping.name} groups {truth_grouping.dataset} classes; "
+                         "the synthetic worlds render RUGD classes")
     planners = list(planners or [p for p in PLANNERS if p not in SEGMENTING or p in (segmenters or {})])
     segmenters = dict(segmenters or {})
     check_choices(scenarios, planners, trials, workers)
@@ -110,7 +120,8 @@ def run_benchmark(scenarios: list[str], trials: int, robot: str = "jackal", plan
         if p in SEGMENTING and p not in segmenters:
             raise GanavError(f"planner {p!r} needs a checkpoint")
     run = BenchmarkRun(list(scenarios), trials, robot, planners, first_seed, config,
-                       {p: s for p, s in segmenters.items() if p in planners}, workers=workers)
+                       {p: s for p, s in segmenters.items() if p in planners}, workers=workers,
+                       truth_grouping=truth_grouping)
     for planner, spec in run.segmenters.items():
         if not Path(spec.checkpoint).is_file():
             raise GanavError(f"{spec.checkpoint}: checkpoint for planner {planner!r} not found")
@@ -126,7 +137,7 @@ def run_benchmark(scenarios: list[str], trials: int, robot: str = "jackal", plan
         del seg
     # Segmenting trials are the slowest: hand them out first so the last worker is not left with one.
     order = {p: i for i, p in enumerate(sorted(planners, key=lambda p: p not in SEGMENTING))}
-    tasks = [(s, first_seed + i, robot, p, run.segmenters.get(p), config)
+    tasks = [(s, first_seed + i, robot, p, run.segmenters.get(p), config, truth_grouping)
              for s in scenarios for i in range(trials) for p in planners]
     tasks.sort(key=lambda t: order[t[3]])
     start = time.perf_counter()
