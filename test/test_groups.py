@@ -77,6 +77,15 @@ def test_robot_variants_move_exactly_the_named_classes():
     assert "bumpy" not in load_grouping("rugd_6_husky").group_names
 
 
+def test_the_shipped_checkpoints_grouping_moves_only_dirt_to_smooth():
+    sim, trail = load_grouping("rugd_6_sim"), load_grouping("rugd_6_sim_dirt_smooth")
+    assert trail.group_names == sim.group_names == GROUP_NAMES  # same ids, so the same costs apply
+    for cls in RUGD_CLASS_ID:
+        expected = "smooth" if cls == "dirt" else sim.group_names[sim.group_of(cls)]
+        assert trail.group_names[trail.group_of(cls)] == expected, cls
+    assert trail.group_of("void") == sim.group_of("void") == IGNORE_INDEX
+
+
 def _write(tmp_path, text):
     path = tmp_path / "custom.yaml"
     path.write_text(text)

@@ -213,12 +213,15 @@ def test_the_parameter_file_loads_and_matches_the_defaults():
     assert set(doc) == set(SegmentationNodeConfig.__dataclass_fields__)
 
 
-ACCURACY_FLOOR_MIOU = 60.0  # the shipped checkpoint scores 67.7 on the sample bag (trail, JPEG frames; README)
+ACCURACY_FLOOR_MIOU = 60.0  # the shipped checkpoint scores 62.7 on the sample bag (trail, JPEG frames; README)
 
 
 def test_shipped_checkpoint_on_the_sample_bag_clears_the_accuracy_floor(tmp_path, monkeypatch):
     import torch
 
+    from ganav_core.checkpoint import load_checkpoint
+    from ganav_core.groups import Grouping
+    from ganav_core.inference import SHIPPED_CHECKPOINT
     from ganav_core.metrics import SegmentationMetric
 
     domain = unique_domain()
@@ -229,8 +232,10 @@ def test_shipped_checkpoint_on_the_sample_bag_clears_the_accuracy_floor(tmp_path
         wait_for_line(proc, "segmenting")
         replay(SAMPLE_BAG, rate=1.0, topics=["/camera/image_raw/compressed"], record=tmp_path / "rec",
                record_topics=["/ganav/groups"], progress=False, settle=1.5)
-    truth = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: image_to_mask(m)
-             for _, _, _, m in read_messages(SAMPLE_BAG, ["/ganav/groups_gt"])}
+    # The bag's /ganav/groups_gt is rugd_6; the checkpoint's own grouping groups the class truth.
+    grouping = Grouping.from_metadata(load_checkpoint(SHIPPED_CHECKPOINT).meta["grouping"])
+    truth = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: grouping.apply(image_to_mask(m))
+             for _, _, _, m in read_messages(SAMPLE_BAG, ["/ganav/classes_gt"])}
     metric = SegmentationMetric(6)
     masks = list(read_messages(tmp_path / "rec", ["/ganav/groups"]))
     # One mask per frame is the replay test's; here a loaded machine may drop a frame (newest wins).
