@@ -80,21 +80,16 @@ def truth_grouping(args):
     from ..groups import Grouping, load_grouping
     from ..inference import default_checkpoint
 
+    # A grouping of another dataset than RUGD is refused by run_benchmark.
     if args.truth_grouping:
-        grouping = load_grouping(args.truth_grouping)
-    else:
-        path = args.checkpoint or default_checkpoint()
-        if not Path(path).is_file():
-            raise GanavError(f"{path}: checkpoint not found (its grouping is the truth planner's)")
-        meta = load_checkpoint(path).meta
-        if "grouping" not in meta:
-            raise GanavError(f"{path}: the checkpoint names no grouping; pass --truth-grouping")
-        grouping = Grouping.from_metadata(meta["grouping"])
-    if grouping.dataset != "rugd":
-        raise GanavError(f"--truth-grouping: {grouping.name} groups {grouping.dataset} classes; "
-                         "the synthetic worlds render RUGD classes")
-    return grouping
-
+        return load_grouping(args.truth_grouping)
+    path = args.checkpoint or default_checkpoint()
+    if not Path(path).is_file():
+        raise GanavError(f"{path}: checkpoint not found (its grouping is the truth planner's)")
+    meta = load_checkpoint(path).meta
+    if "grouping" not in meta:
+        raise GanavError(f"{path}: the checkpoint names no grouping; pass --truth-grouping")
+    return Grouping.from_metadata(meta["grouping"])
 
 def run(args) -> int:
     from ..nav_bench.report import (format_markdown, format_outcomes, format_table, format_targets, summarise,
