@@ -66,6 +66,9 @@ def test_quick_report_has_every_part_measured(tmp_path, tiny_checkpoint, capsys)
     results = doc["results"]
     speed = results["model"]["speed"]
     assert set(speed) == {"300x375", "240x320"}
+    segmenter = results["segmentation"]["sizes"]
+    assert set(segmenter) == {"480x640", "240x320"}  # the node's default input and the 2-core alternative
+    assert all(r["img_per_s"] > 0 for size in segmenter.values() for r in size["results"])
     assert all(r["img_per_s"] > 0 for size in speed.values() for r in size["results"])
     assert all(r["over_base_mib"] > 10 for r in results["memory"]["rows"])  # weights + activations show up
     stack = results["stack"]["stacks"][0]

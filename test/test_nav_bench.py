@@ -175,8 +175,23 @@ def test_cli_runs_one_ground_truth_trial_with_figures_in_range(tmp_path, capsys)
     assert "Trajectory roughness" in capsys.readouterr().out
 
 
+def test_camera_size_sets_the_frames_and_the_segmenter_input_alike():
+    from ganav_core.bench.nav import build_run_inputs
+    from ganav_core.cli import build_parser
+
+    def inputs(*argv):
+        args = build_parser().parse_args(["bench", "nav", "--planners", "ganav", *argv])
+        _, specs, config, _, _ = build_run_inputs(args)
+        return specs["ganav"].input_size, (config.camera_width, config.camera_height)
+
+    # The bench renders what the segmenter reads, so no frame is resized (the node's 2-core size by default).
+    assert inputs() == ((240, 320), (320, 240))
+    assert inputs("--camera-size", "640", "480") == ((480, 640), (640, 480))
+
+
 def test_cli_rejects_bad_input_in_one_line(capsys):
     for argv, words in ((["--trials", "0"], "at least 1"), (["--scenarios", "moon"], "moon"),
+                        (["--camera-size", "8", "480"], "camera_width"),
                         (["--planners", "segformer"], "no trained segformer-b0 checkpoint"),
                         (["--truth-grouping", "rellis_6"], "render RUGD classes"),
                         (["--truth-grouping", "no_such_grouping"], "no_such_grouping")):

@@ -99,10 +99,16 @@ def memory_part(variants: list[str], parts_dir: Path, device: str = "cpu") -> di
 
 
 def segmentation_part(variants: list[str], quick: bool, parts_dir: Path) -> dict:
-    argv = ["--variant", *variants] + (["--rounds", "1", "--iterations", "1"] if quick else
-                                       ["--rounds", "3", "--iterations", "3"])
-    data, text = call_benchmark("segmentation", argv, parts_dir)
-    return {**data, "printed": text}
+    """The Segmenter at the node's default input size and at the 2-core alternative: {"HxW": figures}."""
+    from .segmentation import FAST_INPUT_SIZE, NODE_INPUT_SIZE
+
+    sizes = {}
+    for size in (NODE_INPUT_SIZE, FAST_INPUT_SIZE):
+        argv = ["--variant", *variants, "--size", str(size[0]), str(size[1])]
+        argv += ["--rounds", "1", "--iterations", "1"] if quick else ["--rounds", "3", "--iterations", "3"]
+        data, text = call_benchmark("segmentation", argv, parts_dir)
+        sizes[f"{size[0]}x{size[1]}"] = {**data, "printed": text}
+    return {"sizes": sizes}
 
 
 def stack_part(checkpoint: str, quick: bool, parts_dir: Path, device: str = "cpu") -> dict:

@@ -96,16 +96,18 @@ def _model_section(results: dict) -> list[str]:
 
 def _segmentation_section(results: dict) -> list[str]:
     seg = results.get("segmentation")
-    lines = ["## Segmenter at the node's input size", ""]
+    lines = ["## Segmenter at the node's input sizes", ""]
     problem = _failed(seg)
     if problem:
         return lines + [problem, ""]
-    lines += [f"`Segmenter` (resize, normalise, network, bilinear upsampling, argmax) on {seg['frame'][1]} x "
-              f"{seg['frame'][0]} camera frames at network input {seg['input_size'][0]} x {seg['input_size'][1]}, "
-              f"{seg['threads']} threads, every variant and backend interleaved.", ""]
-    rows = [[r["variant"], r["backend"], _f(r["img_per_s"]), _f(r["latency_median_ms"]), _f(r["latency_p95_ms"])]
-            for r in seg["results"]]
-    return lines + _table(["variant", "backend", "img/s", "median ms", "p95 ms"], rows) + [""]
+    for name, part in seg["sizes"].items():
+        lines += [f"`Segmenter` (resize, normalise, network, bilinear upsampling, argmax) on {part['frame'][1]} x "
+                  f"{part['frame'][0]} camera frames at network input {part['input_size'][0]} x "
+                  f"{part['input_size'][1]}, {part['threads']} threads, every variant and backend interleaved.", ""]
+        rows = [[r["variant"], r["backend"], _f(r["img_per_s"]), _f(r["latency_median_ms"]), _f(r["latency_p95_ms"])]
+                for r in part["results"]]
+        lines += _table(["variant", "backend", "img/s", "median ms", "p95 ms"], rows) + [""]
+    return lines
 
 
 def _stack_section(results: dict, key: str = "stack", title: str = "Stack latency over DDS") -> list[str]:

@@ -40,6 +40,10 @@ def add_arguments(p) -> None:
     p.add_argument("--workers", type=int, default=1, help="trial processes in parallel (default 1)")
     p.add_argument("--projection", choices=["flat", "elevation"], default=None,
                    help="costmap mask projection (default: params/costmap.yaml's)")
+    p.add_argument("--camera-size", nargs=2, type=int, default=[320, 240], metavar=("W", "H"),
+                   help="camera frames in pixels; the segmenter's network input is the same size, so frames are "
+                        "never resized (default 320 240: the node's 2-core setting; 640 480 is the shipped "
+                        "checkpoint's own input, ~4x the segmentation and rendering time)")
     p.add_argument("--camera-rate", type=float, default=5.0, help="Hz of segmentation and mask updates (default 5)")
     p.add_argument("--goal-fraction", type=float, default=1.0,
                    help="goal at this fraction of the expert route (default 1: the world's goal)")
@@ -67,8 +71,10 @@ def build_run_inputs(args):
             if planner == SEGFORMER:
                 raise GanavError(f"--planners segformer: {NO_SEGFORMER}")
             path = default_checkpoint()
-        specs[planner] = SegmenterSpec(str(path), args.backend, args.threads)
-    config = load_config(TrialConfig, {"camera_rate": args.camera_rate, "projection": args.projection,
+        specs[planner] = SegmenterSpec(str(path), args.backend, args.threads,
+                                       input_size=(args.camera_size[1], args.camera_size[0]))
+    config = load_config(TrialConfig, {"camera_width": args.camera_size[0], "camera_height": args.camera_size[1],
+                                       "camera_rate": args.camera_rate, "projection": args.projection,
                                        "goal_route_fraction": args.goal_fraction}, where="bench nav")
     missing = None if SEGFORMER in planners else NO_SEGFORMER
     return planners, specs, config, missing, truth_grouping(args) if TRUTH in planners else None

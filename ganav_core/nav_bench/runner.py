@@ -29,11 +29,12 @@ class SegmenterSpec:
     checkpoint: str
     backend: str = "onnxruntime"
     threads: int = 1
+    input_size: tuple[int, int] | None = None  # (H, W); None: the checkpoint's
 
     def build(self):
         from ..inference import Segmenter
 
-        return Segmenter(self.checkpoint, backend=self.backend, threads=self.threads)
+        return Segmenter(self.checkpoint, backend=self.backend, threads=self.threads, input_size=self.input_size)
 
 
 @dataclass
