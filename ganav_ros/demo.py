@@ -120,6 +120,8 @@ def run_demo(out: str | Path = "out/demo", scenario: str = "walkway", seed: int 
              checkpoint: str | None = None, echo=print) -> DemoSummary:
     out = Path(out)
     _prepare(out)
+    # 320 x 240 frames segmented unresized: the 2-core setting, so the closed loop keeps up in real
+    # time on this machine (the shipped checkpoint's own 480 x 640 input is ~4x the work).
     overrides = {
         "sim_node": {"camera_width": 320, "camera_height": 240, "compressed": True, "jpeg_quality": 85,
                      "lidar_azimuth_step": 1.0, "goal_route_fraction": goal_fraction},

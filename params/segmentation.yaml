@@ -6,7 +6,8 @@ segmentation_node:
     checkpoint: ""                 # a GA-Nav checkpoint (.pt); "" = ganav_core/weights/ganav_r16_synthetic.pt
     backend: onnxruntime           # torch | onnxruntime (the ONNX graph is exported once and cached)
     device: cpu                    # cpu | cuda (torch fp16 on CUDA)
-    input_size: [240, 320]         # network input H, W
+    input_size: []                 # network input H, W; [] = the checkpoint's (shipped: 480 x 640, the
+                                   # camera's own size); [240, 320] is ~4x faster at 83.5 held-out mIoU, not 88.6
     threads: 2                     # intra-op threads
     image_topic: /camera/image_raw
     compressed: false              # true: subscribe <image_topic>/compressed (JPEG or PNG)

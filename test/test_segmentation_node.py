@@ -209,11 +209,13 @@ def test_the_parameter_file_loads_and_matches_the_defaults():
     from ganav_core.config import load_config
 
     cfg = load_config(SegmentationNodeConfig, doc, where="segmentation_node")
-    assert cfg.backend == "onnxruntime" and cfg.input_size == (240, 320)
+    assert cfg.backend == "onnxruntime" and cfg.input_size is None  # the checkpoint's
     assert set(doc) == set(SegmentationNodeConfig.__dataclass_fields__)
 
 
-ACCURACY_FLOOR_MIOU = 60.0  # the shipped checkpoint scores 62.7 on the sample bag (trail, JPEG frames; README)
+# The shipped checkpoint scores 75.3 on the sample bag (trail, JPEG frames) at its 480 x 640 input, 74.5
+# on the worst 24 of the 30 frames; 62.0 at 240 x 320 (README), which this floor would catch.
+ACCURACY_FLOOR_MIOU = 68.0
 
 
 def test_shipped_checkpoint_on_the_sample_bag_clears_the_accuracy_floor(tmp_path, monkeypatch):
@@ -230,7 +232,9 @@ def test_shipped_checkpoint_on_the_sample_bag_clears_the_accuracy_floor(tmp_path
 
     with node_process("ganav_ros.segmentation_node", {"compressed": True, "threads": 2}, domain) as proc:
         wait_for_line(proc, "segmenting")
-        replay(SAMPLE_BAG, rate=1.0, topics=["/camera/image_raw/compressed"], record=tmp_path / "rec",
+        # A fifth of real time (2 Hz frames): the default 480 x 640 input takes ~150 ms a frame on two
+        # cores, and this test grades accuracy, not keeping up (the node's dropping has its own test).
+        replay(SAMPLE_BAG, rate=0.2, topics=["/camera/image_raw/compressed"], record=tmp_path / "rec",
                record_topics=["/ganav/groups"], progress=False, settle=1.5)
     # The bag's /ganav/groups_gt is rugd_6; the checkpoint's own grouping groups the class truth.
     grouping = Grouping.from_metadata(load_checkpoint(SHIPPED_CHECKPOINT).meta["grouping"])

@@ -13,16 +13,16 @@ from ganav_core.checkpoint import load_checkpoint
 from ganav_core.cli import main
 from ganav_core.inference import SHIPPED_CHECKPOINT, Segmenter
 
-# These 8 frames score 75.3 (bumpy ground is rare in them: 51 IoU); the 200-frame figure is 82.2.
+# These 8 frames score 74.1 (bumpy ground is rare in them: 26 IoU); the 200-frame figure is 88.6.
 FLOOR_MIOU = 60.0
 
 
 def test_shipped_checkpoint_metadata():
     ck = load_checkpoint(SHIPPED_CHECKPOINT)
-    assert ck.model_config.variant == "ganav-r16" and ck.meta["input_size"] == [240, 320]
+    assert ck.model_config.variant == "ganav-r16" and ck.meta["input_size"] == [480, 640]
     # rugd_6 with void ignored (undefined ground) and packed dirt smooth (README "The shipped checkpoint")
     assert ck.meta["grouping"]["name"] == "rugd_6_sim_dirt_smooth"
-    assert ck.meta["recipe"]["name"] == "synthetic_r16_dirt_smooth"
+    assert ck.meta["recipe"]["name"] == "synthetic_r16_dirt_smooth_640"  # stage 3 (README)
     assert all(v.dtype == torch.float16 for v in ck.state_dict.values() if v.is_floating_point())
 
 

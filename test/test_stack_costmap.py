@@ -25,7 +25,8 @@ def test_camera_to_costmap_through_both_nodes(tmp_path, monkeypatch):
     with seg as seg_proc, cost as cost_proc:
         wait_for_line(seg_proc, "segmenting")
         wait_for_line(cost_proc, "cells of")
-        replay(tmp_path / "walkway", rate=0.5, topics=["/camera/image_raw/compressed", "/camera/camera_info",
+        # Quarter speed: one thread segments the checkpoint's 480 x 640 input at ~4 frames/s here.
+        replay(tmp_path / "walkway", rate=0.25, topics=["/camera/image_raw/compressed", "/camera/camera_info",
                                                         "/lidar/points", "/odom"],
                record=tmp_path / "rec", record_topics=["/ganav/costmap", "/ganav/groups"], progress=False,
                settle=2.0, wait=10.0)

@@ -2,10 +2,10 @@
 
 Parts (each the benchmark of its own name where one exists, called with its own arguments and its
 JSON read back, so `ganav bench NAME` and this report agree): the model table (parameters, GMACs,
-img/s per variant and backend at 300 x 375 and at the node's 240 x 320, peak memory), the Segmenter
-at the node's input size, the stack latency camera stamp -> /cmd_vel over DDS at 10 and 30 Hz (a
-subprocess: the core stays ROS-free), costmap and planner update times, synthetic sensor times and
-bag replay speed. With CUDA, torch fp16 GPU figures and a GPU stack latency are added.
+img/s per variant and backend at 300 x 375 and at the 2-core 240 x 320, peak memory), the Segmenter
+at the node's default 480 x 640 and at 240 x 320, the stack latency camera stamp -> /cmd_vel over
+DDS at 10 and 30 Hz (a subprocess: the core stays ROS-free), costmap and planner update times,
+synthetic sensor times and bag replay speed. With CUDA, torch fp16 GPU figures and a GPU stack latency are added.
 Writes DIR/benchmarks.md, DIR/all.json and each part's JSON in DIR/parts/.
 """
 from __future__ import annotations
@@ -23,7 +23,7 @@ from pathlib import Path
 from ..errors import GanavError
 
 PARTS = ("model", "memory", "segmentation", "stack", "costmap", "planner", "sim")
-MODEL_SIZES = ((300, 375), (240, 320))  # the paper's training crop, the node's input size
+MODEL_SIZES = ((300, 375), (240, 320))  # the paper's training crop, the node's 2-core input size
 
 
 def add_arguments(p) -> None:

@@ -1,7 +1,7 @@
 # The shipped checkpoint: GA-Nav-r16 trained on the synthetic worlds, on a 2-core CPU.
 # Data: ganav sim dataset --out data/sim_train --n 1600 --seed 1000 --width 640 --height 480
 #       ganav sim dataset --out data/sim_val --n 160 --seed 5000 --width 640 --height 480
-# (evaluation seeds 9000+ are never used here). Inference size 240 x 320, the node's default.
+# (evaluation seeds 9000+ are never used here). Inference size 240 x 320 (stage 3 moves it to 480 x 640).
 name: synthetic_r16
 model: {variant: ganav-r16, backbone: mit-b0}
 data:
