@@ -30,7 +30,8 @@ OUTCOMES = (REACHED, STOPPED_SHORT, COLLISION, WATER, NO_PATH, STUCK, TIMEOUT)
 class TrialConfig:
     """Rates and limits of a closed-loop trial (physics at 50 Hz; every other rate divides it)."""
 
-    camera_width: int = field(default=320, metadata={"min": 16, "max": 4096})  # `ganav bench nav` runs the Segmenter at this size
+    # `ganav bench nav` runs the Segmenter at the camera's size, so frames are never resized.
+    camera_width: int = field(default=320, metadata={"min": 16, "max": 4096})
     camera_height: int = field(default=240, metadata={"min": 16, "max": 4096})
     camera_rate: float = field(default=5.0, metadata={"min": 0.5, "max": 50.0})  # Hz: segmentation + mask update
     lidar_rate: float = field(default=10.0, metadata={"min": 0.5, "max": 50.0})  # Hz

@@ -176,7 +176,8 @@ def write_json(path: Path, run: BenchmarkRun, summary: dict, extra: dict | None 
            "first_seed": run.first_seed, "workers": run.workers, "wall_time_s": run.wall_time_s,
            "config": config_to_dict(run.config),
            "checkpoints": {p: {"path": s.checkpoint, "backend": s.backend, "threads": s.threads,
-                               "input_size": list(s.input_size) if s.input_size else None, "variant": run.checkpoint_variants.get(p)} for p, s in run.segmenters.items()},
+                               "input_size": list(s.input_size) if s.input_size else None,
+                               "variant": run.checkpoint_variants.get(p)} for p, s in run.segmenters.items()},
            "truth_grouping": run.truth_grouping.name if run.truth_grouping is not None else "rugd_6",
            "paper_ganav": {k: dict(zip(PAPER_SCENARIOS, v)) for k, v in PAPER_GANAV.items()},
            **summary, **(extra or {}), "trial_results": [r.to_dict() for r in run.results]}
