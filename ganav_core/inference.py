@@ -25,6 +25,9 @@ from .groups.grouping import Grouping
 from .paths import WEIGHTS_DIR
 
 SHIPPED_CHECKPOINT = WEIGHTS_DIR / "ganav_r16_synthetic.pt"
+# (H, W): the network input for 2-core CPUs (params/segmentation.yaml's comment, the demo, the benchmarks);
+# the shipped checkpoint's own input is larger (`shipped_input_size`).
+FAST_INPUT_SIZE = (240, 320)
 Backend = Literal["torch", "onnxruntime"]
 
 
@@ -32,6 +35,12 @@ def default_checkpoint() -> Path:
     if not SHIPPED_CHECKPOINT.is_file():
         raise GanavError(f"{SHIPPED_CHECKPOINT}: the shipped checkpoint is missing from this install")
     return SHIPPED_CHECKPOINT
+
+
+def shipped_input_size() -> tuple[int, int]:
+    """(H, W) the shipped checkpoint segments at by default."""
+    h, w = load_checkpoint(default_checkpoint()).meta["input_size"]
+    return int(h), int(w)
 
 
 def file_digest(path: Path, length: int = 12) -> str:

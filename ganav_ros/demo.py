@@ -118,14 +118,18 @@ def _prepare(out: Path) -> None:
 def run_demo(out: str | Path = "out/demo", scenario: str = "walkway", seed: int = 1, robot: str = "jackal",
              goal_fraction: float = 0.5, sim_time_limit: float = 240.0, wall_time_limit: float = 900.0,
              checkpoint: str | None = None, echo=print) -> DemoSummary:
+    from ganav_core.inference import FAST_INPUT_SIZE
+
     out = Path(out)
     _prepare(out)
-    # 320 x 240 frames segmented unresized: the 2-core setting, so the closed loop keeps up in real
-    # time on this machine (the shipped checkpoint's own 480 x 640 input is ~4x the work).
+    # Frames rendered at the 2-core input size and segmented unresized, so the closed loop keeps up
+    # in real time on this machine (the shipped checkpoint's own 480 x 640 input is ~4x the work).
+    height, width = FAST_INPUT_SIZE
     overrides = {
-        "sim_node": {"camera_width": 320, "camera_height": 240, "compressed": True, "jpeg_quality": 85,
+        "sim_node": {"camera_width": width, "camera_height": height, "compressed": True, "jpeg_quality": 85,
                      "lidar_azimuth_step": 1.0, "goal_route_fraction": goal_fraction},
-        "segmentation_node": {"compressed": True, "input_size": [240, 320], "checkpoint": checkpoint or ""},
+        "segmentation_node": {"compressed": True, "input_size": list(FAST_INPUT_SIZE),
+                              "checkpoint": checkpoint or ""},
     }
     stack = Stack(stack_spec(robot, scenario, seed, overrides=overrides), echo=lambda line: _quiet_echo(line, echo))
     summary = DemoSummary(scenario, seed, robot)

@@ -341,8 +341,10 @@ def main(argv: list[str] | None = None) -> int:
         if not args.no_stack:
             if min(args.rates) <= 0 or args.phase <= 0 or args.rounds < 1:
                 raise GanavError("--rates and --phase must be positive, --rounds at least 1")
+            from ganav_core.inference import FAST_INPUT_SIZE
+
             params = {"checkpoint": args.checkpoint, "backend": args.backend, "device": args.device,
-                      "threads": args.threads, "input_size": [240, 320]}
+                      "threads": args.threads, "input_size": list(FAST_INPUT_SIZE)}
             result["stacks"] = [measure_stack(args.robot, args.rates, args.phase, args.rounds, args.warmup, params,
                                               jpeg=kind == "jpeg") for kind in args.images]
         if args.bag:

@@ -5,7 +5,8 @@ JSON read back, so `ganav bench NAME` and this report agree): the model table (p
 img/s per variant and backend at 300 x 375 and at the 2-core 240 x 320, peak memory), the Segmenter
 at the node's default 480 x 640 and at 240 x 320, the stack latency camera stamp -> /cmd_vel over
 DDS at 10 and 30 Hz (a subprocess: the core stays ROS-free), costmap and planner update times,
-synthetic sensor times and bag replay speed. With CUDA, torch fp16 GPU figures and a GPU stack latency are added.
+synthetic sensor times and bag replay speed. With CUDA, torch fp16 GPU figures and a GPU stack
+latency are added.
 Writes DIR/benchmarks.md, DIR/all.json and each part's JSON in DIR/parts/.
 """
 from __future__ import annotations
@@ -21,9 +22,10 @@ import time
 from pathlib import Path
 
 from ..errors import GanavError
+from ..inference import FAST_INPUT_SIZE, shipped_input_size
 
 PARTS = ("model", "memory", "segmentation", "stack", "costmap", "planner", "sim")
-MODEL_SIZES = ((300, 375), (240, 320))  # the paper's training crop, the node's 2-core input size
+MODEL_SIZES = ((300, 375), FAST_INPUT_SIZE)  # the paper's training crop, the node's 2-core input size
 
 
 def add_arguments(p) -> None:
@@ -100,10 +102,8 @@ def memory_part(variants: list[str], parts_dir: Path, device: str = "cpu") -> di
 
 def segmentation_part(variants: list[str], quick: bool, parts_dir: Path) -> dict:
     """The Segmenter at the node's default input size and at the 2-core alternative: {"HxW": figures}."""
-    from .segmentation import FAST_INPUT_SIZE, NODE_INPUT_SIZE
-
     sizes = {}
-    for size in (NODE_INPUT_SIZE, FAST_INPUT_SIZE):
+    for size in (shipped_input_size(), FAST_INPUT_SIZE):
         argv = ["--variant", *variants, "--size", str(size[0]), str(size[1])]
         argv += ["--rounds", "1", "--iterations", "1"] if quick else ["--rounds", "3", "--iterations", "3"]
         data, text = call_benchmark("segmentation", argv, parts_dir)

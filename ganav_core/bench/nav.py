@@ -40,7 +40,7 @@ def add_arguments(p) -> None:
     p.add_argument("--workers", type=int, default=1, help="trial processes in parallel (default 1)")
     p.add_argument("--projection", choices=["flat", "elevation"], default=None,
                    help="costmap mask projection (default: params/costmap.yaml's)")
-    p.add_argument("--camera-size", nargs=2, type=int, default=[320, 240], metavar=("W", "H"),
+    p.add_argument("--camera-size", nargs=2, type=int, default=None, metavar=("W", "H"),
                    help="camera frames in pixels; the segmenter's network input is the same size, so frames are "
                         "never resized (default 320 240: the node's 2-core setting; 640 480 is the shipped "
                         "checkpoint's own input, ~4x the segmentation and rendering time)")
@@ -63,6 +63,9 @@ def build_run_inputs(args):
     check_choices(args.scenarios, planners, args.trials, args.workers)
     if args.threads < 1:
         raise GanavError("--threads must be at least 1")
+    size = {"camera_width": args.camera_size[0], "camera_height": args.camera_size[1]} if args.camera_size else {}
+    config = load_config(TrialConfig, {**size, "camera_rate": args.camera_rate, "projection": args.projection,
+                                       "goal_route_fraction": args.goal_fraction}, where="bench nav")
     specs = {}
     for planner, path in ((GANAV, args.checkpoint), (SEGFORMER, args.segformer_checkpoint)):
         if planner not in planners:
@@ -72,10 +75,7 @@ def build_run_inputs(args):
                 raise GanavError(f"--planners segformer: {NO_SEGFORMER}")
             path = default_checkpoint()
         specs[planner] = SegmenterSpec(str(path), args.backend, args.threads,
-                                       input_size=(args.camera_size[1], args.camera_size[0]))
-    config = load_config(TrialConfig, {"camera_width": args.camera_size[0], "camera_height": args.camera_size[1],
-                                       "camera_rate": args.camera_rate, "projection": args.projection,
-                                       "goal_route_fraction": args.goal_fraction}, where="bench nav")
+                                       input_size=(config.camera_height, config.camera_width))
     missing = None if SEGFORMER in planners else NO_SEGFORMER
     return planners, specs, config, missing, truth_grouping(args) if TRUTH in planners else None
 
@@ -96,6 +96,7 @@ def truth_grouping(args):
     if "grouping" not in meta:
         raise GanavError(f"{path}: the checkpoint names no grouping; pass --truth-grouping")
     return Grouping.from_metadata(meta["grouping"])
+
 
 def run(args) -> int:
     from ..nav_bench.report import (format_markdown, format_outcomes, format_table, format_targets, summarise,

@@ -14,18 +14,14 @@ import torch
 from ..checkpoint import save_checkpoint
 from ..errors import GanavError
 from ..groups.grouping import load_grouping
-from ..inference import Segmenter
+from ..inference import Segmenter, shipped_input_size
 from ..model import VARIANTS, build_model
-
-NODE_INPUT_SIZE = (480, 640)  # the shipped checkpoint's: camera frames go in unresized
-FAST_INPUT_SIZE = (240, 320)  # params/segmentation.yaml's alternative for 2-core CPUs
-
 
 def add_arguments(p) -> None:
     p.add_argument("--variant", nargs="+", default=list(VARIANTS), choices=VARIANTS, metavar="V")
     p.add_argument("--backend", nargs="+", default=["torch", "onnxruntime"], choices=["torch", "onnxruntime"])
-    p.add_argument("--size", nargs=2, type=int, default=list(NODE_INPUT_SIZE), metavar=("H", "W"),
-                   help="network input size (default 480 640, the node's with the shipped checkpoint)")
+    p.add_argument("--size", nargs=2, type=int, default=None, metavar=("H", "W"),
+                   help="network input size (default: the shipped checkpoint's, the node's default)")
     p.add_argument("--frame", nargs=2, type=int, default=[480, 640], metavar=("H", "W"), help="camera frame size")
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--rounds", type=int, default=5)
@@ -33,6 +29,7 @@ def add_arguments(p) -> None:
 
 
 def run(args) -> int:
+    args.size = list(args.size or shipped_input_size())
     if min(*args.size, *args.frame, args.threads, args.rounds, args.iterations) <= 0:
         raise GanavError("bench segmentation: sizes, --threads, --rounds and --iterations must be positive")
     torch.set_num_threads(args.threads)
