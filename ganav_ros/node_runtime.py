@@ -1,16 +1,16 @@
-"""Starting and stopping a node: localhost DDS, one-line errors, clean shutdown on Ctrl-C."""
+"""Starting and stopping a node: the user's DDS settings (logged), one-line errors, clean Ctrl-C."""
 from __future__ import annotations
 
 import sys
 
 from ganav_core.errors import GanavError
 
-from .dds import localhost_dds
+from .dds import prepare_node_environment
 
 
-def run_node(name: str, factory, args=None) -> int:
+def run_node(name: str, node_class, args=None) -> int:
     """rclpy.init, build the node (a GanavError stops it with one line, exit 2), spin until shutdown."""
-    localhost_dds()
+    settings = prepare_node_environment()
     import rclpy
     from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
@@ -22,10 +22,11 @@ def run_node(name: str, factory, args=None) -> int:
     node = None
     try:
         try:
-            node = factory()
+            node = node_class()
         except GanavError as exc:
             print(f"{name}: error: {exc}", file=sys.stderr)
             return 2
+        node.get_logger().info(settings.describe())
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()
