@@ -167,8 +167,10 @@ def ros_parameters(document: Any, node_name: str | None = None) -> Mapping[str, 
     Nested parameter names (`a.b`) come back as nested mappings, as the YAML writes them.
     """
     if isinstance(document, Mapping):
-        if node_name and node_name in document:
-            document = document[node_name]
+        keys = [node_name, f"/**/{node_name}", f"/{node_name}"] if node_name else []
+        named = next((k for k in keys if k in document), None)
+        if named is not None:
+            document = document[named]
         elif "/**" in document:
             document = document["/**"]
         elif len(document) == 1:

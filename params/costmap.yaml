@@ -1,7 +1,7 @@
 # costmap_node (ganav_ros.costmap_node): ROS parameter file. The `costmap.*` keys are the core's
 # CostmapConfig (ganav_core/costmap/config.py); group costs and slope/step/roughness limits come
 # from the robot file's `costmap:` section (params/robots/<robot>.yaml).
-costmap_node:
+/**/costmap_node:
   ros__parameters:
     costmap:
       robot: jackal                # params/robots/<robot>.yaml: mounts, footprint, terrain costs
@@ -24,18 +24,19 @@ costmap_node:
       occlusion_tolerance_px: 1.0  # elevation projection only
       # unseen_in_view_cost: 50    # cost for cells in view showing no ground group (unset: left as they are)
       unprojected_groups: [obstacle]  # flat projection: above-ground groups, left to the LiDAR layer
-    groups_topic: /ganav/groups
-    camera_info_topic: /camera/camera_info   # "" to use the robot profile's camera
-    points_topic: /lidar/points
-    odom_topic: /odom
-    costmap_topic: /ganav/costmap
+    groups_topic: ganav/groups
+    camera_info_topic: camera/camera_info   # "" to use the robot profile's camera
+    points_topic: lidar/points
+    odom_topic: odom
+    costmap_topic: ganav/costmap
     publish_layers: false          # also /ganav/semantic_cost and /ganav/elevation_cost
-    semantic_topic: /ganav/semantic_cost
-    elevation_topic: /ganav/elevation_cost
+    semantic_topic: ganav/semantic_cost
+    elevation_topic: ganav/elevation_cost
     publish_rate: 5.0              # Hz, when something new was integrated
     queue_depth: 5
     pose_buffer: 2.0               # s of odometry kept for stamp association
     max_pose_gap: 0.1              # s; a mask or scan further from every pose is dropped
+    clock_skew_limit: 5.0          # s; a stamp this far from every odometry stamp is reported as another clock
     jump_tolerance: 0.5            # m beyond the robot's top speed before odometry counts as a jump
     diagnostics_rate: 1.0
     stale_after: 2.0               # s without input -> STALE on /diagnostics

@@ -1,7 +1,7 @@
 # segmentation_node parameters (ROS parameter-file form). Pass with
 #   segmentation_node --ros-args --params-file params/segmentation.yaml
 # Empty strings mean "default": checkpoint "" = the shipped one, input_size [] = the checkpoint's.
-segmentation_node:
+/**/segmentation_node:
   ros__parameters:
     checkpoint: ""                 # a GA-Nav checkpoint (.pt); "" = ganav_core/weights/ganav_r16_synthetic.pt
     backend: onnxruntime           # torch | onnxruntime (the ONNX graph is exported once and cached)
@@ -9,10 +9,10 @@ segmentation_node:
     input_size: []                 # network input H, W; [] = the checkpoint's (shipped: 480 x 640, the
                                    # camera's own size); [240, 320] is ~4x faster at 83.5 held-out mIoU, not 88.6
     threads: 2                     # intra-op threads
-    image_topic: /camera/image_raw
+    image_topic: camera/image_raw
     compressed: false              # true: subscribe <image_topic>/compressed (JPEG or PNG)
-    groups_topic: /ganav/groups
-    overlay_topic: /ganav/overlay
+    groups_topic: ganav/groups
+    overlay_topic: ganav/overlay
     overlay_rate: 2.0              # Hz; 0 disables the overlay
     overlay_alpha: 0.5
     queue_depth: 1                 # sensor QoS depth: the newest frame wins
