@@ -47,7 +47,7 @@ def test_every_encoding_with_row_padding(encoding, channels, to_rgb):
 
 
 @pytest.mark.parametrize("change,kind", [
-    ({"encoding": "yuv422"}, "encoding"), ({"height": 0}, "size"), ({"width": -3}, "size"),
+    ({"encoding": "32FC1"}, "encoding"), ({"height": 0}, "size"), ({"width": -3}, "size"),
     ({"step": 20}, "step"), ({"data": bytes(10)}, "truncated"),
 ])
 def test_malformed_images_name_their_kind(change, kind):
