@@ -58,8 +58,14 @@ def pointcloud2_to_array(msg, names=("x", "y", "z")) -> np.ndarray:
 
 
 def camera_info_to_model(msg) -> CameraModel:
-    """CameraInfo's K and image size as the core's camera model (BadMessage if unusable)."""
+    """CameraInfo's K and image size as the core's camera model. BadMessage "uncalibrated" for a K
+    of all zeros (what camera drivers publish before the camera is calibrated), "intrinsics" for
+    any other unusable K or size."""
+    k = np.asarray(msg.k, np.float64).reshape(-1)
+    if k.size and not k.any():
+        raise BadMessage("uncalibrated", f"K is all zero ({int(msg.width)}x{int(msg.height)} image): "
+                                         "the camera is not calibrated")
     try:
-        return CameraModel.from_k(np.asarray(msg.k, np.float64), int(msg.width), int(msg.height))
+        return CameraModel.from_k(k, int(msg.width), int(msg.height))
     except GanavError as exc:
-        raise BadMessage("camera_info", str(exc)) from exc
+        raise BadMessage("intrinsics", str(exc)) from exc

@@ -92,4 +92,20 @@ def test_camera_info_gives_the_camera_model_and_bad_k_is_a_bad_message():
     msg.k = [0.0] * 9  # an uncalibrated camera publishes zeros
     with pytest.raises(BadMessage) as err:
         camera_info_to_model(msg)
-    assert err.value.kind == "camera_info"
+    assert err.value.kind == "uncalibrated" and "not calibrated" in err.value.detail
+
+
+@pytest.mark.parametrize("k,size,words", [
+    ([500.0, 0.0, 319.5, 0.0, 510.0, 239.5, 0.0, 0.0, 0.0], (640, 480), "K must be"),  # K[2][2] not 1
+    ([500.0, 2.0, 319.5, 0.0, 510.0, 239.5, 0.0, 0.0, 1.0], (640, 480), "K must be"),  # skew
+    ([-500.0, 0.0, 319.5, 0.0, 510.0, 239.5, 0.0, 0.0, 1.0], (640, 480), "not valid"),  # negative fx
+    ([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (640, 480), "not valid"),  # zeros but K[2][2]: not all zero
+    ([500.0, 0.0, 319.5, 0.0, 510.0, 239.5, 0.0, 0.0, 1.0], (0, 480), "must be positive"),
+])
+def test_other_unusable_intrinsics_are_a_distinct_kind(k, size, words):
+    msg = CameraInfo()
+    msg.width, msg.height = size
+    msg.k = k
+    with pytest.raises(BadMessage) as err:
+        camera_info_to_model(msg)
+    assert err.value.kind == "intrinsics" and words in err.value.detail

@@ -1,7 +1,9 @@
 """costmap_node over real DDS (localhost only, a test-unique domain): bags replayed with their
 ground-truth group masks (the segmentation leg joins when its checkpoint ships), bad input,
-bad parameters. The node runs as a subprocess and is stopped at the end of each test."""
+bad parameters, the clock and uncalibrated-camera reports. The node runs as a subprocess and is
+stopped at the end of each test; each test has its own ROS domain."""
 import math
+import threading
 import time
 from pathlib import Path
 
@@ -11,7 +13,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import Peer, node_process, unique_domain, wait_for, wait_for_line  # noqa: E402
+from ros_helpers import Peer, node_process, stop_process, wait_for, wait_for_line  # noqa: E402
 
 from ganav_core.bags import messages as m  # noqa: E402
 from ganav_core.bags.io import BagWriter, read_messages  # noqa: E402
@@ -27,20 +29,23 @@ SAMPLE_BAG = ROOT / "bags" / "sample_trail"
 PARAMS_FILE = ROOT / "params" / "costmap.yaml"
 INPUTS = ["/ganav/groups_gt", "/camera/camera_info", "/lidar/points", "/odom"]
 WATER, CONCRETE, DIRT = 5, 22, 0  # RUGD class ids
+# One ROS domain per test (this file's range: 170-179), so tests never hear each other.
+DOMAINS = {"sample_bag": 170, "walkway": 171, "bad_input": 172, "bad_parameters": 173, "clock": 174,
+           "uncalibrated": 175}
 
 
-def _replay_through_node(bag, tmp_path, monkeypatch, layers=(), **params):
+def _replay_through_node(bag, tmp_path, monkeypatch, domain, layers=(), **params):
     """Replay the bag's inputs into costmap_node; (last costmap, last diagnostics values, last
     diagnostics message), and the last grid of each of `layers` (topics) when asked."""
-    domain = unique_domain()
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     from ganav_ros.diagnostics import diagnostics_values
     from ganav_ros.replay import replay
 
     params = {"groups_topic": "/ganav/groups_gt", "diagnostics_rate": 4.0, **params}
     with node_process("ganav_ros.costmap_node", params, domain, ["--ros-args", "--params-file", str(PARAMS_FILE)]) \
             as proc:
-        wait_for_line(proc, "cells of")
+        wait_for_line(proc, "ready:")
         report = replay(bag, rate=1.0, topics=INPUTS, record=tmp_path / "rec",
                         record_topics=["/ganav/costmap", "/diagnostics", *layers], progress=False, settle=1.5,
                         wait=10.0)
@@ -69,7 +74,7 @@ def _classes_of_cells(world, grid):
 
 
 def test_sample_bag_costs_the_dirt_trail_as_rough_ground(tmp_path, monkeypatch):
-    grid, values, diagnostic = _replay_through_node(SAMPLE_BAG, tmp_path, monkeypatch)
+    grid, values, diagnostic = _replay_through_node(SAMPLE_BAG, tmp_path, monkeypatch, DOMAINS["sample_bag"])
     last_input = max(t for _, _, t, _ in read_messages(SAMPLE_BAG, INPUTS[:3]))
     assert grid.frame == "odom" and grid.shape == (200, 200) and grid.resolution == pytest.approx(0.1)
     assert last_input - 0.2e9 <= grid.stamp_ns <= last_input  # stamped with the data, not the wall clock
@@ -127,8 +132,8 @@ def _walkway_bag(path: Path, seconds: float = 1.5, images: bool = False, compres
 def test_water_in_view_is_lethal_and_the_walkway_near_zero(tmp_path, monkeypatch):
     world, pose = _walkway_bag(tmp_path / "walkway")
     layers = ["/ganav/semantic_cost", "/ganav/elevation_cost"]
-    grid, values, _, last = _replay_through_node(tmp_path / "walkway", tmp_path, monkeypatch, layers=layers,
-                                                 publish_layers=True)
+    grid, values, _, last = _replay_through_node(tmp_path / "walkway", tmp_path, monkeypatch, DOMAINS["walkway"],
+                                                 layers=layers, publish_layers=True)
     assert int(values["bad_messages"]) == 0, values
     semantic, elevation = last["/ganav/semantic_cost"], last["/ganav/elevation_cost"]
     assert semantic.stamp_ns == elevation.stamp_ns == grid.stamp_ns
@@ -199,10 +204,10 @@ def test_bad_input_is_counted_never_crashes_and_a_jump_clears_the_map():
 
     from ganav_ros.diagnostics import diagnostics_values
 
-    domain = unique_domain()
+    domain = DOMAINS["bad_input"]
     params = {"camera_info_topic": "", "diagnostics_rate": 5.0, "publish_rate": 20.0}
     with node_process("ganav_ros.costmap_node", params, domain) as proc, Peer(domain) as peer:
-        wait_for_line(proc, "cells of")
+        wait_for_line(proc, "ready:")
         grids, diags = [], []
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -259,8 +264,31 @@ def test_bad_input_is_counted_never_crashes_and_a_jump_clears_the_map():
         assert int(values()["odom_jumps"]) == 1 and int(values()["non_finite_points"]) == 0
 
 
+class _Output:
+    """A node's output lines, read in a background thread (a blocking readline on a node that went
+    quiet would hang the test)."""
+
+    def __init__(self, proc) -> None:
+        self.lines: list[str] = []
+        self._thread = threading.Thread(target=self._read, args=(proc,), daemon=True)
+        self._thread.start()
+
+    def _read(self, proc) -> None:
+        for line in proc.stdout:
+            self.lines.append(line)
+
+    def count(self, text: str) -> int:
+        return sum(text in line for line in list(self.lines))
+
+    def matching(self, text: str) -> list[str]:
+        return [line for line in list(self.lines) if text in line]
+
+    def __str__(self) -> str:
+        return "".join(self.lines)
+
+
 def test_bad_parameters_stop_the_node_with_one_line():
-    domain = unique_domain()
+    domain = DOMAINS["bad_parameters"]
     with node_process("ganav_ros.costmap_node", {"costmap.projection": "sphere"}, domain) as proc:
         out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2
@@ -269,6 +297,115 @@ def test_bad_parameters_stop_the_node_with_one_line():
     with node_process("ganav_ros.costmap_node", {"costmap.robot": "rover"}, domain) as proc:
         out, _ = proc.communicate(timeout=60)
     assert proc.returncode == 2 and "unknown robot 'rover'" in out.strip().splitlines()[-1]
+    # An unknown name (a typo, a shared file's key) is warned about with the closest known name; the node runs.
+    with node_process("ganav_ros.costmap_node", {"publish_rat": 3.0, "costmap.resolutoin": 0.2}, domain) as proc:
+        output = _Output(proc)
+        assert wait_for(lambda: output.count("ready:") == 1, 60), str(output)
+        time.sleep(0.5)
+        assert proc.poll() is None, str(output)
+    warnings = output.matching("unknown parameter")
+    assert len(warnings) == 2 and all("WARN" in line for line in warnings), str(output)
+    assert any("'publish_rat' ignored; did you mean 'publish_rate'?" in line for line in warnings)
+    assert any("'costmap.resolutoin' ignored; did you mean 'costmap.resolution'?" in line for line in warnings)
+    assert "200x200 cells of 0.1 m" in output.matching("ready:")[0]  # the misspelt value was not taken
+
+
+def _diagnostics_peer(peer):
+    """Subscribe the peer to /diagnostics; a function giving the newest costmap_node values."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from ganav_ros.diagnostics import diagnostics_values
+
+    diags = []
+    peer.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 20)
+
+    def values():
+        mine = [d for d in list(diags) if d.status and d.status[0].name == "ganav/costmap_node"]
+        return diagnostics_values(mine[-1]) if mine else {}
+
+    return values
+
+
+def test_a_scan_stamped_on_another_clock_is_dropped_counted_and_its_cause_reported_once():
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import PointCloud2
+
+    domain = DOMAINS["clock"]
+    params = {"camera_info_topic": "", "diagnostics_rate": 5.0, "publish_rate": 20.0}
+    with node_process("ganav_ros.costmap_node", params, domain) as proc, Peer(domain) as peer:
+        output = _Output(proc)
+        assert wait_for(lambda: output.count("ready:") == 1, 60), str(output)
+        values = _diagnostics_peer(peer)
+        odom = peer.node.create_publisher(Odometry, "/odom", 50)
+        cloud = peer.node.create_publisher(PointCloud2, "/lidar/points", 10)
+        assert wait_for(lambda: min(p.get_subscription_count() for p in (odom, cloud)) > 0, 10)
+        time.sleep(1.0)
+        now = time.time()  # odometry on the system clock
+        for i in range(5):
+            odom.publish(_odom(now + 0.02 * i, 0.0))
+            time.sleep(0.02)
+        time.sleep(0.2)
+        for k in range(3):  # a driver an hour behind, then one an hour ahead
+            cloud.publish(_cloud(now - 3600.0 + 0.05 * k, _ground_ring()))
+            time.sleep(0.15)
+        cloud.publish(_cloud(now + 3600.0, _ground_ring()))
+        time.sleep(0.15)
+        cloud.publish(_cloud(now + 0.05, _ground_ring()))  # on the system clock: integrated
+        assert wait_for(lambda: values().get("bad.scan.clock") == "4" and values().get("processed") == "1", 10), \
+            (values(), str(output))
+        assert proc.poll() is None
+        got = values()
+        assert int(got["bad_messages"]) == 4 and "scan_age_s" in got  # only the good scan went in
+        stop_process(proc)
+    reports = output.matching("runs on its own clock")
+    assert len(reports) == 1, str(output)  # once, however many follow
+    report = reports[0]
+    assert "WARN" in report and "/lidar/points stamp" in report and "3600.0 s behind odometry (/odom at" in report
+    assert "not the system clock / use_sim_time mismatch" in report and "bad.scan.clock" in report
+
+
+def test_an_uncalibrated_camera_info_is_reported_once_and_masks_wait_for_a_calibrated_one():
+    from nav_msgs.msg import Odometry
+    from sensor_msgs.msg import CameraInfo, Image
+
+    domain = DOMAINS["uncalibrated"]
+    params = {"diagnostics_rate": 5.0, "publish_rate": 20.0}  # camera_info_topic left at camera/camera_info
+    with node_process("ganav_ros.costmap_node", params, domain) as proc, Peer(domain) as peer:
+        output = _Output(proc)
+        assert wait_for(lambda: output.count("ready:") == 1, 60), str(output)
+        values = _diagnostics_peer(peer)
+        odom = peer.node.create_publisher(Odometry, "/odom", 50)
+        info = peer.node.create_publisher(CameraInfo, "/camera/camera_info", 10)
+        mask = peer.node.create_publisher(Image, "/ganav/groups", 10)
+        assert wait_for(lambda: min(p.get_subscription_count() for p in (odom, info, mask)) > 0, 10)
+        time.sleep(1.0)
+
+        def camera_info(k):
+            msg = _stamp(CameraInfo(), 100.0)
+            msg.header.frame_id = "camera_optical"
+            msg.width, msg.height, msg.k = 640, 480, k
+            return msg
+
+        t = 100.0
+        for i in range(5):
+            odom.publish(_odom(t + 0.02 * i, 0.0))
+            time.sleep(0.02)
+        for _ in range(3):
+            info.publish(camera_info([0.0] * 9))
+            time.sleep(0.15)
+        mask.publish(_mask(t + 0.05))
+        assert wait_for(lambda: values().get("bad.camera_info.uncalibrated") == "3", 10), values()
+        time.sleep(0.5)
+        assert values()["processed"] == "0"  # the mask waits: no intrinsics yet
+        info.publish(camera_info([500.0, 0.0, 319.5, 0.0, 500.0, 239.5, 0.0, 0.0, 1.0]))
+        assert wait_for(lambda: values().get("processed") == "1" and "mask_age_s" in values(), 10), values()
+        assert proc.poll() is None
+        stop_process(proc)
+    reports = output.matching("K is all zero")
+    assert len(reports) == 1, str(output)
+    report = reports[0]
+    assert "WARN" in report and "/camera/camera_info" in report and "masks wait for a calibrated one" in report
+    assert "camera_info_topic: \"\"" in report and "profile's camera (" in report
 
 
 def test_the_parameter_file_matches_the_defaults():

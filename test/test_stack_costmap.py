@@ -23,8 +23,8 @@ def test_camera_to_costmap_through_both_nodes(tmp_path, monkeypatch):
     seg = node_process("ganav_ros.segmentation_node", {"threads": 1, "compressed": True}, domain)
     cost = node_process("ganav_ros.costmap_node", {}, domain, ["--ros-args", "--params-file", str(PARAMS_FILE)])
     with seg as seg_proc, cost as cost_proc:
-        wait_for_line(seg_proc, "segmenting")
-        wait_for_line(cost_proc, "cells of")
+        wait_for_line(seg_proc, "ready:")
+        wait_for_line(cost_proc, "ready:")
         # Quarter speed: one thread segments the checkpoint's 480 x 640 input at ~4 frames/s here.
         replay(tmp_path / "walkway", rate=0.25, topics=["/camera/image_raw/compressed", "/camera/camera_info",
                                                         "/lidar/points", "/odom"],
