@@ -20,8 +20,9 @@ setup(
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
     ]
-    # params/ and its sub-folders (groups, robots, train, ...), the same files the nodes and the CLI read.
-    + [(f"share/{PACKAGE}/{folder}", glob(f"{folder}/*.yaml"))
+    # params/ and its sub-folders (groups, robots, train, dds, ...), the same files the nodes and the CLI
+    # read: ROS parameter and robot files (*.yaml) and DDS profiles (*.xml).
+    + [(f"share/{PACKAGE}/{folder}", sorted(glob(f"{folder}/*.yaml") + glob(f"{folder}/*.xml")))
        for folder in ["params"] + sorted(f.rstrip("/") for f in glob("params/*/"))],
     python_requires=">=3.10",
     # torch: a range that 2.13.0 satisfies; CUDA users install their build first (README).

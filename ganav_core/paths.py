@@ -10,11 +10,15 @@ WEIGHTS_DIR = CORE_DIR / "weights"
 
 
 def params_dir() -> Path:
-    """The `params/` folder: $GANAV_PARAMS, the checkout's, or the installed share/ganav_ros/params."""
+    """The `params/` folder: $GANAV_PARAMS, the checkout's, a colcon install's or pip's share/ganav_ros/params."""
     env = os.environ.get("GANAV_PARAMS")
     if env:
         return Path(env)
     checkout = CORE_DIR.parent / "params"
     if checkout.is_dir():
         return checkout
+    # colcon: <install>/ganav_ros/lib/pythonX.Y/site-packages/ganav_core -> <install>/ganav_ros/share/ganav_ros
+    colcon = CORE_DIR.parents[3] / "share" / "ganav_ros" / "params" if len(CORE_DIR.parents) > 3 else None
+    if colcon is not None and colcon.is_dir():
+        return colcon
     return Path(sys.prefix) / "share" / "ganav_ros" / "params"

@@ -27,7 +27,8 @@ def _replay(args) -> int:
 def _launch(args) -> int:
     from .launcher import launch
 
-    return launch(args.robot, args.sim, args.seed, args.params)
+    return launch(args.robot, args.sim, args.seed, args.params, namespace=args.namespace,
+                  use_sim_time=args.use_sim_time, dry_run=args.dry_run)
 
 
 def _demo(args) -> int:
@@ -57,12 +58,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clock", action="store_true", help="publish the bag time on /clock (for use_sim_time)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_replay)
-    p = sub.add_parser("launch", help="start the stack, one process per node (Ctrl-C stops it)")
-    p.add_argument("--robot", default="jackal", help="robot profile: jackal or husky (params/robots/)")
-    p.add_argument("--sim", metavar="SCENARIO", choices=["walkway", "trail", "dirt_road", "off_road"],
-                   help="also run sim_node on this synthetic world, everything on simulated time")
+    from ganav_core.sim.world import SCENARIOS
+
+    p = sub.add_parser("launch", help="start the stack, one process per node (Ctrl-C stops it)",
+                       description="The same nodes, parameter files and parameters as "
+                                   "`ros2 launch ganav_ros ganav.launch.py`, one process per node.")
+    p.add_argument("--robot", default="jackal", help="robot profile: jackal, husky (params/robots/) or a robot file")
+    p.add_argument("--namespace", default="", help="namespace for every node, e.g. robot1 (default: none)")
+    p.add_argument("--sim", metavar="SCENARIO", choices=SCENARIOS,
+                   help=f"also run sim_node on this synthetic world ({', '.join(SCENARIOS)})")
     p.add_argument("--seed", type=int, default=1, help="world seed for --sim (default 1)")
-    p.add_argument("--params", nargs="+", default=[], metavar="FILE", help="extra ROS parameter files for every node")
+    sim_time = p.add_mutually_exclusive_group()
+    sim_time.add_argument("--use-sim-time", dest="use_sim_time", action="store_true", default=None,
+                          help="every node on /clock time (default: on exactly with --sim)")
+    sim_time.add_argument("--no-sim-time", dest="use_sim_time", action="store_false", help="wall-clock time")
+    p.add_argument("--params", nargs="+", default=[], metavar="FILE",
+                   help="extra ROS parameter files for every node, applied in order after the shipped ones")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the DDS settings and each node's command; start nothing")
     p.set_defaults(func=_launch)
     p = sub.add_parser("demo", help="the stack closed-loop on a synthetic world, recorded, with a summary")
     p.add_argument("--out", default="out/demo", help="output folder (default out/demo)")

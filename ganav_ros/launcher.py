@@ -1,7 +1,10 @@
-"""`ganav-ros launch`: the stack as one process per node, on localhost-only DDS.
+"""`ganav-ros launch`: the stack as one process per node, described by `ganav_ros.stack`.
 
-Forwards parameter files, prints each node's output prefixed with its name, and shuts every node
-down cleanly on Ctrl-C or as soon as one dies (its last lines shown).
+The same nodes, parameter files and parameters as `ros2 launch ganav_ros ganav.launch.py`. DDS is
+the user's (`ganav_ros.dds.user_environment`: nothing they set is changed; LOCALHOST only where
+the discovery range is unset, the shipped large-frames profile unless they set one), shown in one
+line. Prints each node's output prefixed with its name, and shuts every node down cleanly on
+Ctrl-C or as soon as one dies (its last lines shown).
 """
 from __future__ import annotations
 
@@ -9,83 +12,51 @@ import os
 import selectors
 import signal
 import subprocess
-import sys
+import threading
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any, Iterable, Mapping
 
-from ganav_core.errors import GanavError
-from ganav_core.paths import params_dir
+from .dds import DdsSettings, pin_to_localhost, user_environment
+from .stack import NodeDescription, stack_nodes
 
-from .dds import localhost_dds
-
-
-@dataclass
-class NodeSpec:
-    name: str  # also the module ganav_ros.<name>
-    params_files: list[Path] = field(default_factory=list)
-    params: dict = field(default_factory=dict)
-
-    def command(self) -> list[str]:
-        cmd = [sys.executable, "-u", "-m", f"ganav_ros.{self.name}", "--ros-args"]
-        for path in self.params_files:
-            cmd += ["--params-file", str(path)]
-        for key, value in self.params.items():
-            cmd += ["-p", f"{key}:={_ros_literal(value)}"]
-        return cmd
+# The name the demo and the benchmarks know a node description by.
+NodeSpec = NodeDescription
 
 
-def _ros_literal(value) -> str:
-    if isinstance(value, bool):
-        return str(value).lower()
-    if isinstance(value, (list, tuple)):
-        return "[" + ",".join(_ros_literal(v) for v in value) + "]"
-    if value == "":
-        return "''"
-    return str(value)
-
-
-def stack_spec(robot: str = "jackal", sim: str | None = None, seed: int = 1, extra_files: list[Path] | None = None,
-               overrides: dict[str, dict] | None = None) -> list[NodeSpec]:
-    """segmentation, costmap and planner nodes (+ sim_node), each with params/<node>.yaml if present."""
-    names = ["segmentation_node", "costmap_node", "planner_node"] + (["sim_node"] if sim else [])
-    specs = []
-    for name in names:
-        files = [p for p in [params_dir() / f"{name.removesuffix('_node')}.yaml"] if p.is_file()]
-        files += list(extra_files or [])
-        params: dict = {}
-        if name in ("planner_node", "sim_node"):
-            params["robot"] = robot
-        elif name == "costmap_node":
-            params["costmap.robot"] = robot
-        if sim:
-            params["use_sim_time"] = True
-        if name == "sim_node":
-            params.update(scenario=sim, seed=seed)
-        params.update((overrides or {}).get(name, {}))
-        specs.append(NodeSpec(name, files, params))
-    for path in extra_files or []:
-        if not Path(path).is_file():
-            raise GanavError(f"--params {path}: file not found")
-    return specs
+def stack_spec(robot: str = "jackal", sim: str | None = None, seed: int = 1,
+               extra_files: Iterable[str | Path] | None = None,
+               overrides: Mapping[str, Mapping[str, Any]] | None = None, namespace: str = "",
+               use_sim_time: bool | None = None) -> list[NodeDescription]:
+    """`ganav_ros.stack.stack_nodes` over the shipped params/ (the demo's and the benchmarks' entry)."""
+    return stack_nodes(robot=robot, namespace=namespace, sim=sim or "", seed=seed, use_sim_time=use_sim_time,
+                       params_files=list(extra_files or []), overrides=overrides)
 
 
 class Stack:
     """Start, watch and stop node processes."""
 
-    def __init__(self, specs: list[NodeSpec], echo=print, domain_id: int | None = None) -> None:
+    def __init__(self, specs: list[NodeDescription], echo=print, domain_id: int | None = None,
+                 env: Mapping[str, str] | None = None, dds: DdsSettings | None = None) -> None:
+        """`env`: the nodes' environment, as prepared by the caller (`launch`: the user's DDS), and
+        `dds` its settings, shown once on start. Without `env` (the demo, the benchmarks, which show
+        their own settings) DDS is pinned to this host in `domain_id` (else the domain already set,
+        else the demo's), in this process too, so the caller's own probes meet the nodes."""
         self.specs = specs
         self.echo = echo
-        self.env = dict(os.environ)
-        localhost_dds(domain_id)
-        self.env.update({k: os.environ[k] for k in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID",
-                                                     "RMW_IMPLEMENTATION")})
-        self.env["PYTHONUNBUFFERED"] = "1"
+        self._announce = dds
+        if env is None:
+            dds = pin_to_localhost(domain_id)
+            env = os.environ
+        self.dds = dds
+        self.env = {**env, "PYTHONUNBUFFERED": "1"}
         self.procs: dict[str, subprocess.Popen] = {}
         self.tails: dict[str, list[str]] = {}
         self._selector = selectors.DefaultSelector()
 
     def start(self) -> None:
+        if self._announce is not None:
+            self.echo(f"[launch] {self._announce.describe()}")
         for spec in self.specs:
             proc = subprocess.Popen(spec.command(), env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                     text=True, bufsize=1, start_new_session=True)
@@ -151,19 +122,45 @@ class Stack:
             self.echo(f"[launch] {name} stopped (status {proc.returncode})")
 
 
-def launch(robot: str, sim: str | None, seed: int, params_files: list[str], echo=print) -> int:
-    stack = Stack(stack_spec(robot, sim, seed, [Path(p) for p in params_files]), echo)
-    stack.start()
+def launch(robot: str = "jackal", sim: str | None = None, seed: int = 1, params_files: Iterable[str] = (),
+           echo=print, namespace: str = "", use_sim_time: bool | None = None, dry_run: bool = False) -> int:
+    """`ganav-ros launch`: start the stack and watch it until Ctrl-C or a node dies.
+    `dry_run`: print the DDS settings and each node's command, start nothing."""
+    specs = stack_nodes(robot=robot, namespace=namespace, sim=sim or "", seed=seed, use_sim_time=use_sim_time,
+                        params_files=params_files)
+    add, settings = user_environment(os.environ, default_profile=True)
+    if dry_run:
+        echo(f"[launch] {settings.describe()}")
+        for spec in specs:
+            echo(spec.command_line())
+        return 0
+    stack = Stack(specs, echo, env={**os.environ, **add}, dds=settings)
+    restore = _stop_on_sigterm()
     try:
+        stack.start()
         dead, code = stack.run()
     except KeyboardInterrupt:
-        echo("[launch] Ctrl-C: stopping the stack")
+        echo("[launch] stopping the stack")
         dead, code = None, 0
     finally:
         stack.stop()
-    if dead is not None:
+        restore()
+    if dead is not None and code != 0:
         echo(f"[launch] {dead} failed; its last output:")
         for line in stack.tails[dead][-10:]:
             echo(f"    {line}")
-        return code or 1
+        return code if code > 0 else 1
     return 0
+
+
+def _stop_on_sigterm():
+    """SIGTERM (systemd, docker stop) stops the nodes like Ctrl-C: they run in sessions of their
+    own, so they would outlive a launcher that simply died. Returns the undo."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    return lambda: signal.signal(signal.SIGTERM, previous)

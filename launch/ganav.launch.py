@@ -1,8 +1,24 @@
-"""ros2 launch ganav_ros ganav.launch.py [robot:=jackal] [sim:=walkway] [seed:=1]
+"""ros2 launch ganav_ros ganav.launch.py [robot:=jackal] [namespace:=robot1] [sim:=walkway] [seed:=1]
+    [use_sim_time:=true|false] [params_file:=/path/a.yaml,/path/b.yaml]
 
-The same stack as `ganav-ros launch`, for colcon installs with a full ROS 2: segmentation, costmap and
-planner nodes, plus sim_node when `sim` names a scenario (everything then on simulated time).
-Remember ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST if the robot's DDS must stay on the host.
+The same stack as `ganav-ros launch`, for colcon installs with a full ROS 2: segmentation, costmap
+and planner nodes, plus sim_node when `sim` names a scenario. Both read `ganav_ros.stack`, which
+decides the nodes, their parameter files (share/ganav_ros/params/<node>.yaml, then `params_file`)
+and parameters (the robot reaches each node under its own parameter name). $GANAV_PARAMS, where
+set, replaces share/ganav_ros/params, as it does for the nodes.
+
+Arguments:
+  robot         a profile in params/robots (jackal, husky) or a robot file path
+  namespace     namespace for every node ('' = none); topics are relative, so it moves the stack
+  sim           walkway, trail, dirt_road or off_road: also run sim_node ('' = a real robot)
+  seed          world seed for sim
+  use_sim_time  true or false; '' (the default) = true exactly when sim is set
+  params_file   extra parameter files for every node, COMMA-separated (a path may hold spaces but no
+                comma), applied in the order given after the shipped ones; a later file wins
+A bad argument (unknown robot or scenario, missing file) stops the launch with one line naming it.
+DDS is the environment's: export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST to keep it on the host,
+and FASTRTPS_DEFAULT_PROFILES_FILE=<share>/params/dds/fastdds_large_frames.xml for large frames
+over shared memory (what `ganav-ros launch` picks where unset).
 """
 import os
 
@@ -12,33 +28,23 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
-NODES = ("segmentation_node", "costmap_node", "planner_node")
+from ganav_ros.stack import LAUNCH_ARGUMENTS, nodes_from_launch_arguments
 
 
 def _nodes(context):
-    share = get_package_share_directory("ganav_ros")
-    robot = LaunchConfiguration("robot").perform(context)
-    sim = LaunchConfiguration("sim").perform(context)
-    seed = int(LaunchConfiguration("seed").perform(context))
-    sim_time = bool(sim)
-    actions = []
-    for name in NODES + (("sim_node",) if sim else ()):
-        params_file = os.path.join(share, "params", name.replace("_node", "") + ".yaml")
-        params = [params_file] if os.path.isfile(params_file) else []
-        extra = {"use_sim_time": sim_time}
-        if name != "segmentation_node":
-            extra["robot"] = robot
-        if name == "sim_node":
-            extra.update(scenario=sim, seed=seed)
-        actions.append(Node(package="ganav_ros", executable=name, name=name, output="screen",
-                            parameters=params + [extra]))
-    return actions
+    values = {name: LaunchConfiguration(name).perform(context) for name, _, _ in LAUNCH_ARGUMENTS}
+    # The nodes read robot files from the same folder the arguments were checked against.
+    params = os.environ.get("GANAV_PARAMS") or os.path.join(get_package_share_directory("ganav_ros"), "params")
+    return [Node(package="ganav_ros", executable=node.executable, name=node.name,
+                 namespace=node.namespace or None, output="screen",
+                 parameters=[*(str(path) for path in node.params_files), dict(node.params)],
+                 additional_env={"GANAV_PARAMS": params})
+            for node in nodes_from_launch_arguments(values, params_dir=params)]
 
 
 def generate_launch_description():
     return LaunchDescription([
-        DeclareLaunchArgument("robot", default_value="jackal", description="jackal or husky"),
-        DeclareLaunchArgument("sim", default_value="", description="scenario for sim_node ('' = real robot)"),
-        DeclareLaunchArgument("seed", default_value="1", description="world seed for sim_node"),
+        *(DeclareLaunchArgument(name, default_value=default, description=description)
+          for name, default, description in LAUNCH_ARGUMENTS),
         OpaqueFunction(function=_nodes),
     ])
