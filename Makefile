@@ -8,6 +8,8 @@ TORCH_SPEC ?= torch==2.13.0
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_DOMAIN_ID ?= 57
 export RMW_IMPLEMENTATION ?= rmw_fastrtps_cpp
+# Shared memory sized for large camera frames (params/dds/); a profile of your own wins.
+export FASTRTPS_DEFAULT_PROFILES_FILE ?= $(CURDIR)/params/dds/fastdds_large_frames.xml
 
 .PHONY: venv demo test clean
 

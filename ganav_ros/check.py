@@ -1,14 +1,15 @@
 """`python -m ganav_ros.check`: rclpy and every message type the stack uses import and work.
 
 Each type is built, serialised and deserialised through its C type support (what publishing needs),
-and a node is created and destroyed in its own context on localhost-only DDS.
+and a node is created and destroyed in its own context, with the user's DDS settings (LOCALHOST
+discovery where the range is unset).
 """
 from __future__ import annotations
 
 import importlib
 import sys
 
-from .dds import localhost_dds
+from .dds import prepare_node_environment
 
 # (module, type) for every message the stack publishes or subscribes.
 MESSAGE_TYPES = [
@@ -29,11 +30,11 @@ MESSAGE_TYPES = [
 
 def check_ros(node_name: str = "ganav_ros_check") -> list[str]:
     """Returns one line per checked item; raises on the first failure."""
-    localhost_dds()
+    settings = prepare_node_environment()
     import rclpy
     from rclpy.serialization import deserialize_message, serialize_message
 
-    lines = []
+    lines = [settings.describe()]
     for module_name, type_name in MESSAGE_TYPES:
         msg_type = getattr(importlib.import_module(module_name), type_name)
         msg = msg_type()

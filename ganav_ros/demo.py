@@ -2,7 +2,8 @@
 
 A Jackal drives to a goal in the embedded default world (walkway, seed 1) with the shipped
 checkpoint; sim_node runs on simulated time and waits for each frame's segmentation, so the demo
-keeps its behaviour on a slow machine. Everything is recorded to OUT/demo.mcap (a rosbag2 folder);
+keeps its behaviour on a slow machine. DDS stays on this host (localhost discovery, the demo's
+own domain: ROS_DOMAIN_ID if set, else 57) with the shipped large-frames profile. Everything is recorded to OUT/demo.mcap (a rosbag2 folder);
 OUT/summary.png shows the world from above with the driven trajectory, the last costmap, and a
 camera frame with its overlay; OUT/summary.json has the figures.
 """
@@ -29,7 +30,7 @@ RECORDED = {
     "/lidar/points": "sensor_msgs/msg/PointCloud2", "/odom": "nav_msgs/msg/Odometry",
     "/goal_pose": "geometry_msgs/msg/PoseStamped", "/ganav/groups": "sensor_msgs/msg/Image",
     "/ganav/overlay": "sensor_msgs/msg/Image", "/ganav/costmap": "nav_msgs/msg/OccupancyGrid",
-    "/ganav/path": "nav_msgs/msg/Path", "/cmd_vel": "geometry_msgs/msg/Twist",
+    "/ganav/path": "nav_msgs/msg/Path",
     "/diagnostics": "diagnostic_msgs/msg/DiagnosticArray", "/ganav/sim/pose": "nav_msgs/msg/Odometry",
     "/clock": "rosgraph_msgs/msg/Clock",
 }
@@ -51,10 +52,17 @@ class DemoSummary:
     recorded: dict = field(default_factory=dict)
 
 
+def recorded_topics(robot: str) -> dict[str, str]:
+    """RECORDED plus /cmd_vel with the command type the robot's base takes (its profile's)."""
+    from ganav_core.robots import load_command_spec
+
+    return {**RECORDED, "/cmd_vel": f"geometry_msgs/msg/{load_command_spec(robot).type}"}
+
+
 class _Watcher:
     """In-process node: records, follows the true pose, the planner state and the last frames."""
 
-    def __init__(self, out: Path) -> None:
+    def __init__(self, out: Path, robot: str) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PoseStamped
@@ -69,7 +77,7 @@ class _Watcher:
         rclpy.init(context=self.context)
         self.node = rclpy.create_node("ganav_demo", context=self.context)
         sensors = {"/camera/image_raw/compressed", "/camera/camera_info", "/lidar/points"}
-        self.recorder = Recorder(self.node, out, RECORDED, compress=True, best_effort=sensors)
+        self.recorder = Recorder(self.node, out, recorded_topics(robot), compress=True, best_effort=sensors)
         self.trajectory: list[tuple[float, float, float]] = []
         self.state, self.sim_values, self.last = "", {}, {}
         self.node.create_subscription(Odometry, "/ganav/sim/pose", self._pose, 50)
@@ -120,6 +128,10 @@ def run_demo(out: str | Path = "out/demo", scenario: str = "walkway", seed: int 
              checkpoint: str | None = None, echo=print) -> DemoSummary:
     from ganav_core.inference import FAST_INPUT_SIZE
 
+    from .dds import pin_to_localhost
+
+    # A self-contained job: DDS stays on this host, in the demo's own domain unless one is set.
+    echo(f"[demo] {pin_to_localhost().describe()}")
     out = Path(out)
     _prepare(out)
     # Frames rendered at the 2-core input size and segmented unresized, so the closed loop keeps up
@@ -133,7 +145,7 @@ def run_demo(out: str | Path = "out/demo", scenario: str = "walkway", seed: int 
     }
     stack = Stack(stack_spec(robot, scenario, seed, overrides=overrides), echo=lambda line: _quiet_echo(line, echo))
     summary = DemoSummary(scenario, seed, robot)
-    watcher = _Watcher(out)
+    watcher = _Watcher(out, robot)
     started = time.monotonic()
     stack.start()
     try:

@@ -21,12 +21,12 @@ def run_node(name: str, node_class, args=None) -> int:
         return 2
     node = None
     try:
+        rclpy.logging.get_logger(name).info(settings.describe())  # before the node's own start-up lines
         try:
             node = node_class()
         except GanavError as exc:
             print(f"{name}: error: {exc}", file=sys.stderr)
             return 2
-        node.get_logger().info(settings.describe())
         executor = SingleThreadedExecutor()
         executor.add_node(node)
         executor.spin()

@@ -2,7 +2,8 @@
 
 Messages are published as the bag's serialised CDR bytes (no conversion), on the recorded timing
 scaled by `rate`, or back to back with `max_speed` (after waiting for subscribers; reliable readers
-acknowledge each message before the next). Chosen topics are recorded into a new rosbag2 bag
+acknowledge each message before the next). DDS: the user's settings, LOCALHOST discovery where the
+range is unset, the shipped large-frames Fast DDS profile where none is set. Chosen topics are recorded into a new rosbag2 bag
 (MCAP storage) that rosbags and mcap read; an error or Ctrl-C closes it properly, readable up to there.
 """
 from __future__ import annotations
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from ganav_core.errors import GanavError
 
-from .dds import localhost_dds
+from .dds import prepare_node_environment
 
 
 @dataclass
@@ -124,7 +125,7 @@ def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: 
         raise GanavError(f"--rate must be positive, got {rate}")
     bag = Path(bag)
     reader = _open(bag)
-    localhost_dds()
+    log(prepare_node_environment(default_profile=True).describe())
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy

@@ -4,5 +4,10 @@ import os
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_DOMAIN_ID", "73")
 os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+# Large frames over shared memory, as `ganav-ros launch` and the demo run (unless the user set a profile).
+_PROFILE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "params", "dds",
+                        "fastdds_large_frames.xml")
+if os.path.isfile(_PROFILE):
+    os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", _PROFILE)
 # Keep CPU tests predictable on the 2-core machines.
 os.environ.setdefault("OMP_NUM_THREADS", "2")

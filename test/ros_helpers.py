@@ -78,6 +78,11 @@ class Peer:
 
 def wait_for_line(proc, marker: str, timeout: float = 60.0) -> str:
     """Read the process's output until a line containing `marker`; fail with what it printed."""
+    return lines_until(proc, marker, timeout)[-1]
+
+
+def lines_until(proc, marker: str, timeout: float = 60.0) -> list[str]:
+    """Every line the process printed up to and including the first containing `marker`."""
     lines = []
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
@@ -86,7 +91,7 @@ def wait_for_line(proc, marker: str, timeout: float = 60.0) -> str:
             break
         lines.append(line)
         if marker in line:
-            return line
+            return lines
     raise AssertionError(f"no line with {marker!r}:\n" + "".join(lines))
 
 

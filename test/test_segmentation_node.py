@@ -8,7 +8,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import Peer, node_process, unique_domain, wait_for, wait_for_line  # noqa: E402
+from ros_helpers import Peer, lines_until, node_process, unique_domain, wait_for, wait_for_line  # noqa: E402
 
 from ganav_core.bags.io import read_messages  # noqa: E402
 from ganav_core.checkpoint import save_checkpoint  # noqa: E402
@@ -156,7 +156,7 @@ def test_bad_frames_are_counted_and_valid_ones_still_segmented(checkpoint):
         pub = peer.node.create_publisher(Image, "/camera/image_raw", 10)
         assert wait_for(lambda: pub.get_subscription_count() > 0, 10)
         now = lambda: peer.node.get_clock().now().nanoseconds  # noqa: E731
-        wrong_encoding = _image(good, now(), "yuv422")
+        wrong_encoding = _image(good, now(), "32FC1")  # a depth image: not a camera frame
         zero = _image(good, now())
         zero.height = 0
         short_step = _image(good, now())
@@ -193,9 +193,20 @@ def test_bad_parameters_stop_the_node_with_one_line():
     assert proc.returncode == 2
     assert out.strip().splitlines()[-1] == ("segmentation_node: error: segmentation_node.backend: 'tensorrt' is not "
                                             "allowed; use one of 'torch', 'onnxruntime'")
-    with node_process("ganav_ros.segmentation_node", {"treads": 2}, domain) as proc:
-        out, _ = proc.communicate(timeout=60)
-    assert proc.returncode == 2 and "unknown parameter 'treads'" in out.strip().splitlines()[-1]
+
+
+
+def test_an_unknown_parameter_is_warned_about_with_the_closest_name_and_ignored(checkpoint):
+    """A shared bringup file's `/**:` keys or a typo: ROS nodes warn and go on, and so does this one."""
+    with node_process("ganav_ros.segmentation_node", {"treads": 1, "checkpoint": str(checkpoint),
+                                                      "robot": "husky"}, unique_domain()) as proc:
+        lines = lines_until(proc, "ready:", timeout=90)
+        time.sleep(0.5)
+        assert proc.poll() is None  # still running
+    text = "".join(lines)
+    assert "unknown parameter 'treads' ignored; did you mean 'threads'?" in text
+    assert "unknown parameter 'robot' ignored" in text
+    assert "segmenting /camera/image_raw" in lines[-1]
 
 
 def test_the_parameter_file_loads_and_matches_the_defaults():
@@ -204,7 +215,7 @@ def test_the_parameter_file_loads_and_matches_the_defaults():
     path = Path(__file__).resolve().parents[1] / "params" / "segmentation.yaml"
     import yaml
 
-    doc = yaml.safe_load(path.read_text())["segmentation_node"]["ros__parameters"]
+    doc = yaml.safe_load(path.read_text())["/**/segmentation_node"]["ros__parameters"]
     doc = {k: (None if v in ("", []) else v) for k, v in doc.items()}  # ROS has no null: "" / [] mean default
     from ganav_core.config import load_config
 

@@ -1,0 +1,82 @@
+"""The DDS environment rules: a user's settings are never overwritten; our own jobs stay on this host.
+
+Tested as functions on plain mappings (no DDS traffic), plus one live check that a node-side
+process keeps the user's domain and picks LOCALHOST only because the range was unset.
+"""
+import os
+import subprocess
+import sys
+
+import pytest
+
+from ganav_ros.dds import (DDS_VARIABLES, DEMO_DOMAIN_ID, large_frames_profile, pinned_environment,
+                           user_environment)
+
+USER = {"ROS_DOMAIN_ID": "12", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET", "ROS_STATIC_PEERS": "192.0.2.7",
+        "RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp", "FASTRTPS_DEFAULT_PROFILES_FILE": "/opt/robot/dds.xml"}
+
+
+def test_a_users_settings_are_never_overwritten():
+    for default_profile in (False, True):
+        add, settings = user_environment(USER, default_profile=default_profile)
+        assert add == {}
+        assert (settings.domain_id, settings.discovery_range, settings.static_peers, settings.rmw,
+                settings.profiles_file) == ("12", "SUBNET", "192.0.2.7", "rmw_cyclonedds_cpp", "/opt/robot/dds.xml")
+        assert settings.chosen == ()
+    line = user_environment(USER)[1].describe()
+    assert "domain 12" in line and "SUBNET" in line and "192.0.2.7" in line and "rmw_cyclonedds_cpp" in line
+    assert "chosen here" not in line
+
+
+def test_only_an_unset_range_becomes_localhost_and_the_domain_is_never_chosen():
+    add, settings = user_environment({})
+    assert add == {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}  # nothing else: no domain, no RMW
+    assert settings.domain_id == "0" and settings.discovery_range == "LOCALHOST"
+    line = settings.describe()
+    assert "LOCALHOST (chosen here: it was unset)" in line and "SUBNET to reach other computers" in line
+    assert "ROS's default" in line  # domain 0 and the RMW are ROS's own defaults, said as such
+    assert "profile none" in line
+    # An empty value is unset for ROS too.
+    assert user_environment({"ROS_AUTOMATIC_DISCOVERY_RANGE": ""})[0] == {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    for var in DDS_VARIABLES:  # each variable alone is kept as given
+        given = {var: USER[var]}
+        add, _ = user_environment(given, default_profile=True)
+        assert var not in add
+
+
+def test_launchers_add_the_shipped_profile_only_where_none_is_set():
+    add, settings = user_environment({"ROS_DOMAIN_ID": "3"}, default_profile=True)
+    assert add["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(large_frames_profile())
+    assert "ROS_DOMAIN_ID" not in add and settings.domain_id == "3"
+    assert large_frames_profile().is_file()
+
+
+def test_our_own_jobs_always_pin_discovery_to_this_host():
+    add, settings = pinned_environment(USER)
+    assert add == {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}  # even over SUBNET: the demo is self-contained
+    assert settings.domain_id == "12" and settings.profiles_file == "/opt/robot/dds.xml"
+    add, settings = pinned_environment({}, domain_id=None)
+    assert add["ROS_DOMAIN_ID"] == str(DEMO_DOMAIN_ID) and settings.discovery_range == "LOCALHOST"
+    assert add["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(large_frames_profile())
+    add, _ = pinned_environment(USER, domain_id=42)
+    assert add["ROS_DOMAIN_ID"] == "42"
+
+
+def test_the_makefile_and_ci_pin_localhost_and_a_domain():
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    makefile = open(os.path.join(root, "Makefile")).read()
+    ci = open(os.path.join(root, ".ci", "run")).read()
+    for text in (makefile, ci):
+        assert "ROS_AUTOMATIC_DISCOVERY_RANGE" in text and "LOCALHOST" in text and "ROS_DOMAIN_ID" in text
+        assert "SUBNET" not in text
+
+
+def test_a_node_process_keeps_the_users_domain_and_says_what_it_chose():
+    pytest.importorskip("rclpy")
+    env = {k: v for k, v in os.environ.items() if k not in DDS_VARIABLES}
+    env["ROS_DOMAIN_ID"] = "97"  # ours, explicit; the range is left unset on purpose: LOCALHOST is chosen
+    out = subprocess.run([sys.executable, "-m", "ganav_ros.check"], env=env, capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert "discovery range LOCALHOST (chosen here: it was unset)" in out.stdout
+    assert "on ROS_DOMAIN_ID 97" in out.stdout
