@@ -57,7 +57,8 @@ class DdsSettings:
         if self.static_peers:
             text += f", static peers {self.static_peers}"
         text += f", RMW {self.rmw}{origin('RMW_IMPLEMENTATION', '')}"
-        profile = self.profiles_file or "none (Fast DDS defaults: frames over 512 kB may be lost)"
+        profile = self.profiles_file or ("none (Fast DDS defaults: raw frames over 512 kB may be lost; "
+                                         "docs/robot.md, large frames)")
         return text + f", profile {profile}{origin('FASTRTPS_DEFAULT_PROFILES_FILE', '')}"
 
 
@@ -71,12 +72,15 @@ def _settings(env: Mapping[str, str], chosen: tuple[str, ...]) -> DdsSettings:
 
 def user_environment(env: Mapping[str, str], default_profile: bool = False) -> tuple[dict[str, str], DdsSettings]:
     """What a node or a user-facing tool adds to `env`: LOCALHOST where the range is unset, and with
-    `default_profile` the shipped large-frames profile where no profile file is set. Nothing the
-    user set is changed. Returns (variables to set, the settings the process then runs with)."""
+    `default_profile` the shipped large-frames profile where no profile file is set and discovery
+    stays on this host. Nothing the user set is changed. Returns (variables to set, the settings
+    the process then runs with)."""
     add: dict[str, str] = {}
     if not env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
         add["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    if default_profile and not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
+    local = (env.get("ROS_AUTOMATIC_DISCOVERY_RANGE") or "LOCALHOST").upper() == "LOCALHOST"
+    # The shipped profile's UDP is bound to loopback: it would cut a SUBNET set-up off its other computers.
+    if default_profile and local and not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
         add["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(large_frames_profile())
     merged = {**env, **add}
     return add, _settings(merged, tuple(add))

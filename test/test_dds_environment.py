@@ -49,6 +49,11 @@ def test_launchers_add_the_shipped_profile_only_where_none_is_set():
     assert add["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(large_frames_profile())
     assert "ROS_DOMAIN_ID" not in add and settings.domain_id == "3"
     assert large_frames_profile().is_file()
+    # Its UDP is loopback-only: a user who reaches other computers keeps Fast DDS's defaults.
+    for reach in ("SUBNET", "SYSTEM_DEFAULT"):
+        add, settings = user_environment({"ROS_AUTOMATIC_DISCOVERY_RANGE": reach}, default_profile=True)
+        assert add == {} and settings.profiles_file == ""
+        assert "raw frames over 512 kB may be lost" in settings.describe()
 
 
 def test_our_own_jobs_always_pin_discovery_to_this_host():
