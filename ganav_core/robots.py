@@ -3,7 +3,7 @@
 A robot file (`params/robots/<name>.yaml`) has one section per concern; this module reads
 `robot`, `camera`, `camera_mount`, `lidar` and `lidar_mount` and ignores the others, so later
 components add their own sections (step limits, group costs...) and read them with
-`load_robot_section(name, Cls, "section")`.
+`load_robot_section(name, Cls, "section")`; `command` (the velocity command the base takes) is one.
 
 Frames: `base_link` sits on the ground under the robot's centre (x forward, y left, z up), so a
 mount `height`/`z` is the height above flat ground. Mount angles are in degrees in the YAML;
@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping, TypeVar
+from typing import Any, Literal, Mapping, TypeVar
 
 from .config import load_config, read_yaml
 from .errors import ConfigError, GanavError
@@ -106,6 +106,27 @@ class LidarMount:
     roll_deg: float = field(default=0.0, metadata={"min": -45.0, "max": 45.0})
     pitch_deg: float = field(default=0.0, metadata={"min": -45.0, "max": 45.0})
     yaw_deg: float = field(default=0.0, metadata={"min": -180.0, "max": 180.0})
+
+
+@dataclass(frozen=True)
+class CommandSpec:
+    """The `command:` section: the velocity command the robot's base takes on its cmd_vel topic."""
+
+    type: Literal["Twist", "TwistStamped"] = "Twist"  # geometry_msgs/msg/<type>
+    frame_id: str = "base_link"  # header.frame_id of a TwistStamped command
+
+    def __post_init__(self) -> None:
+        if not self.frame_id.strip():
+            raise ConfigError("frame_id must name a frame (the base's, usually base_link)")
+
+    @property
+    def stamped(self) -> bool:
+        return self.type == "TwistStamped"
+
+    @property
+    def message_type(self) -> str:
+        """The ROS type name, as the graph reports it (`geometry_msgs/msg/TwistStamped`)."""
+        return f"geometry_msgs/msg/{self.type}"
 
 
 @dataclass(frozen=True)
@@ -231,3 +252,8 @@ def load_robot(name_or_path: str | Path) -> RobotProfile:
         lidar_mount=parts["lidar_mount"],
         path=path,
     )
+
+
+def load_command_spec(name_or_path: str | Path) -> CommandSpec:
+    """The robot's `command:` section (a file without one gets plain Twist in base_link)."""
+    return load_robot_section(name_or_path, CommandSpec, "command")

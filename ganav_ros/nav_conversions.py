@@ -1,9 +1,11 @@
-"""nav_msgs / geometry_msgs <-> the core's types (CostGrid, poses), for rclpy and rosbags messages."""
+"""nav_msgs / geometry_msgs <-> the core's types (CostGrid, poses, paths), for rclpy and rosbags messages,
+and the velocity-command type check (which command type each cmd_vel subscriber takes)."""
 from __future__ import annotations
 
 import array
 import math
 from dataclasses import dataclass
+from typing import Iterable
 
 import numpy as np
 
@@ -74,6 +76,66 @@ def occupancy_grid_to_cost_grid(msg) -> CostGrid:
     return CostGrid(data.reshape(rows, cols).copy(), float(info.resolution), float(info.origin.position.x),
                     float(info.origin.position.y), msg.header.frame_id,
                     int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec))
+
+
+def path_yaws(points: np.ndarray) -> np.ndarray:
+    """Heading of each path point: along the segment that leaves it, the last point keeping the
+    heading it arrived with (a single point faces +x)."""
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(points) < 2:
+        return np.zeros(len(points))
+    step = np.diff(points, axis=0)
+    yaw = np.arctan2(step[:, 1], step[:, 0])
+    return np.append(yaw, yaw[-1])
+
+
+def path_to_msg(points, frame: str, stamp, msg=None):
+    """(N, 2) path points in `frame` -> nav_msgs/Path, each pose facing along the path; `stamp` is a
+    builtin_interfaces/Time (the node's clock) shared by the path and its poses."""
+    from geometry_msgs.msg import PoseStamped
+
+    if msg is None:
+        from nav_msgs.msg import Path
+
+        msg = Path()
+    msg.header.frame_id = frame
+    msg.header.stamp = stamp
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    half = path_yaws(points) / 2.0
+    qz, qw = np.sin(half), np.cos(half)
+    poses = []
+    for (x, y), z, w in zip(points.tolist(), qz.tolist(), qw.tolist()):
+        pose = PoseStamped()
+        pose.header.frame_id, pose.header.stamp = frame, stamp
+        pose.pose.position.x, pose.pose.position.y = x, y
+        pose.pose.orientation.z, pose.pose.orientation.w = z, w
+        poses.append(pose)
+    msg.poses = poses
+    return msg
+
+
+TWIST_TYPE = "geometry_msgs/msg/Twist"
+TWIST_STAMPED_TYPE = "geometry_msgs/msg/TwistStamped"
+
+
+def command_type_name(stamped: bool) -> str:
+    return TWIST_STAMPED_TYPE if stamped else TWIST_TYPE
+
+
+def command_type_warnings(topic: str, published_type: str, subscribers: Iterable[tuple[str, str]]) -> list[str]:
+    """One warning line per (node name, type name) subscriber of the command topic that takes
+    another type than `published_type`: DDS never connects the two, so the robot would not move."""
+    lines = []
+    for node, subscribed_type in subscribers:
+        if subscribed_type == published_type:
+            continue
+        if {subscribed_type, published_type} == {TWIST_TYPE, TWIST_STAMPED_TYPE}:
+            fix = f"set stamped_cmd_vel: {'true' if subscribed_type == TWIST_STAMPED_TYPE else 'false'}"
+        else:
+            fix = "the two are never connected; remap cmd_vel_topic to a topic of this node's type"
+        lines.append(f"{topic}: subscriber {node} takes {subscribed_type} but this node publishes "
+                     f"{published_type}; {fix}")
+    return lines
 
 
 def cost_grid_to_occupancy_grid(grid: CostGrid, msg=None):

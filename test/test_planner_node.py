@@ -1,18 +1,25 @@
 """planner_node over real DDS: a subprocess node, synthetic costmap/odometry/goals from the test.
 
 The test closes the loop itself: it integrates the commanded (v, w) of a unicycle, publishes its
-odometry at 20 Hz and a robot-centred window of a ground-truth field at 5 Hz. Each node process
-gets its own ROS_DOMAIN_ID (localhost-only discovery) and is killed at the end.
+odometry at 20 Hz and a robot-centred window of a ground-truth field at 5 Hz. The test's peer sits
+in the root namespace, so the node's relative topics are `/cmd_vel`, `/odom`, ... Node processes
+run on the run's ROS_DOMAIN_ID and the two after it (localhost-only discovery) and are stopped at
+the end; their output is read as it comes.
 """
 import math
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 
 import numpy as np
 import pytest
 
+from ganav_core.config import load_config, read_yaml, ros_parameters
+from ganav_core.paths import params_dir
+from ganav_ros.params import flatten
 from ganav_ros.planner_node import PlannerNodeConfig, effective_planner_config
 
 rclpy = pytest.importorskip("rclpy")
@@ -22,8 +29,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry, Path  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
-
-from ros_helpers import stop_process  # noqa: E402
+from std_msgs.msg import Empty  # noqa: E402
 
 from ganav_core.grid import CostGrid  # noqa: E402
 from ganav_ros.diagnostics import diagnostics_values  # noqa: E402
@@ -32,8 +38,11 @@ from ganav_ros.nav_conversions import cost_grid_to_occupancy_grid, quaternion_fr
 RES = 0.1
 FIELD_ORIGIN = -15.0  # a 30 m x 30 m field, cells of 0.1 m
 HALF_WINDOW = 6.0
-DOMAIN_BASE = 110 + (os.getpid() % 40) * 2  # two domains per test run, different across parallel runs
+# Three domains: the module's node, then one for each test that starts its own while it runs.
+DOMAIN_BASE = int(os.environ.get("ROS_DOMAIN_ID", "73"))
 MOAT_CENTRE = (-8.0, 8.0)
+IDLE_ZEROS = 5  # PlannerNodeConfig.idle_zero_commands
+PLANNER_YAML = params_dir() / "planner.yaml"
 
 
 def field() -> np.ndarray:
@@ -64,6 +73,7 @@ class Harness:
         self.costmap_pub = self.node.create_publisher(OccupancyGrid, "/ganav/costmap", latched)
         self.odom_pub = self.node.create_publisher(Odometry, "/odom", 10)
         self.goal_pub = self.node.create_publisher(PoseStamped, "/goal_pose", 5)
+        self.cancel_pub = self.node.create_publisher(Empty, "/ganav/cancel", 5)
         self.clock_pub = self.node.create_publisher(Clock, "/clock", 10) if sim_time else None
         self.cmds, self.paths, self.diags = [], [], []  # (wall time, ...)
         self.node.create_subscription(TwistStamped if stamped else Twist, "/cmd_vel", self._on_cmd, 10)
@@ -160,26 +170,66 @@ class Harness:
         rclpy.shutdown(context=self.context)
 
 
-def spawn(domain: int, *params: str) -> subprocess.Popen:
-    env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    args = [sys.executable, "-m", "ganav_ros.planner_node", "--ros-args"]
-    for p in params:
-        args += ["-p", p]
-    return subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+class NodeProcess:
+    """`python -m ganav_ros.planner_node --ros-args ...` with its output collected by a thread, so the
+    test can look for a line without blocking and the pipe never fills."""
+
+    def __init__(self, domain: int, *params: str, params_file=None) -> None:
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+                   PYTHONUNBUFFERED="1")
+        args = [sys.executable, "-m", "ganav_ros.planner_node", "--ros-args"]
+        if params_file is not None:
+            args += ["--params-file", str(params_file)]
+        for p in params:
+            args += ["-p", p]
+        self.proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        self.lines: list[str] = []
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        for line in self.proc.stdout:
+            self.lines.append(line)
+
+    def output(self) -> str:
+        return "".join(self.lines)
+
+    def lines_with(self, text: str) -> list[str]:
+        return [line for line in list(self.lines) if text in line]
+
+    def saw(self, text: str) -> bool:
+        return bool(self.lines_with(text))
+
+    @property
+    def returncode(self):
+        return self.proc.returncode
+
+    def stop(self) -> str:
+        """SIGINT (kill after 10 s); everything it printed."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._reader.join(timeout=5)
+        return self.output()
 
 
 @pytest.fixture(scope="module")
 def jackal_node():
-    proc = spawn(DOMAIN_BASE, "robot:=jackal", "planner.controller.cruise_speed:=1.0")
-    harness = Harness(DOMAIN_BASE)
+    harness = Harness(DOMAIN_BASE, stamped=True)  # the jackal profile's command type
+    # The shipped parameter file (keyed /**/planner_node, "" = the profile's) plus one planner override.
+    node = NodeProcess(DOMAIN_BASE, "planner.controller.cruise_speed:=1.0", params_file=PLANNER_YAML)
     try:
-        if not harness.run(20.0, until=lambda: len(harness.cmds) > 3):
-            pytest.fail(f"planner_node never published /cmd_vel: {stop_process(proc)}")
-        yield harness, proc
+        if not harness.run(30.0, until=lambda: node.saw("ready:")):
+            pytest.fail(f"planner_node never became ready: {node.stop()}")
+        yield harness, node
     finally:
         harness.close()
-        output = stop_process(proc)
-        assert proc.returncode == 0, output
+        output = node.stop()
+        assert node.returncode == 0, output
 
 
 def zero(cmd) -> bool:
@@ -190,14 +240,34 @@ def last_state(h) -> str:
     return h.diags[-1][3]["state"] if h.diags else ""
 
 
-def test_drives_around_a_wall_to_the_goal_publishing_paths_at_least_at_1_hz(jackal_node):
+def assert_silent_after_zeros(h, since: float) -> None:
+    """At most IDLE_ZEROS commands after `since`, all zero, and then nothing for at least 1.5 s."""
+    after = [c for c in h.cmds if c[0] > since]
+    assert after and len(after) <= IDLE_ZEROS, [c[1:3] for c in after]
+    assert all(zero(c) for c in after)
+    assert time.monotonic() - after[-1][0] >= 1.5
+
+
+def test_without_a_goal_a_few_stamped_zeros_then_silence(jackal_node):
+    h, node = jackal_node
+    assert "geometry_msgs/msg/TwistStamped in base_link on /cmd_vel" in node.lines_with("ready:")[0]
+    assert "jackal" in node.lines_with("ready:")[0]
+    assert h.run(10.0, until=lambda: h.cmds), "no zero commands on start-up"
+    h.run(2.5)
+    assert_silent_after_zeros(h, 0.0)
+    assert all(c[3].header.frame_id == "base_link" for c in h.cmds)  # the profile's frame
+    assert last_state(h) == "waiting_for_goal" and h.diags[-1][3]["cmd_vel_silent"] == "True"
+
+
+def test_drives_around_a_wall_to_the_goal_publishing_paths_at_least_at_1_hz_then_goes_silent(jackal_node):
     h, _ = jackal_node
-    assert all(zero(c) for c in h.cmds)  # no goal yet: zero, at the control rate
+    assert all(zero(c) for c in h.cmds)  # no goal yet: zero
     h.paths.clear()
     h.send_goal(6.0, 0.0)
     start = time.monotonic()
     reached = h.run(25.0, until=lambda: last_state(h) == "goal_reached")
     assert reached, f"not reached; last diagnostics {h.diags[-1:]}, robot at ({h.x:.2f}, {h.y:.2f})"
+    reached_at = h.diags[-1][0]
     assert math.hypot(h.x - 6.0, h.y) < 0.35
     assert not h.blocked_visited()
     assert max(abs(y) for _, y in h.trajectory) > 1.2  # went around the wall
@@ -206,10 +276,14 @@ def test_drives_around_a_wall_to_the_goal_publishing_paths_at_least_at_1_hz(jack
     driving = [m for t, m in h.paths if t > start]
     assert len(driving[0].poses) > 100  # about 7 m at 0.05 m spacing
     assert all(len(m.poses) >= 2 and m.header.frame_id == "odom" for m in driving)
-    rates = np.diff([t for t, *_ in h.cmds if t > start])
-    assert 0.07 < float(np.median(rates)) < 0.13  # 10 Hz
-    h.run(0.5)
+    rates = np.diff([t for t, *_ in h.cmds if start < t < reached_at])
+    assert 0.07 < float(np.median(rates)) < 0.13  # 10 Hz while driving
+    h.run(2.5)
     assert zero(h.cmds[-1]) and h.diags[-1][1] == 0 and "goal_reached" in h.diags[-1][2]
+    assert_silent_after_zeros(h, reached_at)  # the zeros after the state change, then nothing
+    h.send_goal(6.0, 0.0)  # the reached goal re-sent (a bag repeats it): still silent
+    h.run(1.0)
+    assert time.monotonic() - h.cmds[-1][0] >= 2.5
 
 
 def drive_until_moving(h, goal):
@@ -250,6 +324,23 @@ def test_stopped_odometry_zeroes_cmd_vel_within_0_6_s(jackal_node):
     h.run(0.5)
 
 
+def test_cancel_mid_drive_sends_zeros_then_silence(jackal_node):
+    h, _ = jackal_node
+    drive_until_moving(h, (-1.0, 2.0))
+    t0 = time.monotonic()
+    h.cancel_pub.publish(Empty())
+    assert h.run(3.0, until=lambda: last_state(h) == "cancelled"), h.diags[-1:]
+    h.run(2.0)
+    after = [c for c in h.cmds if c[0] > t0]
+    zeros = [c for c in after if zero(c)]
+    assert 1 <= len(zeros) <= IDLE_ZEROS and zero(after[-1])
+    assert len(after) - len(zeros) <= 1  # at most one command already on its way
+    assert zeros[0][0] - t0 <= 0.6
+    assert time.monotonic() - after[-1][0] >= 1.5
+    assert any(len(m.poses) == 0 for t, m in h.paths if t > t0)  # the latched path is cleared
+    assert h.diags[-1][1] == 0 and h.diags[-1][3]["cmd_vel_silent"] == "True"
+
+
 def test_a_walled_off_goal_gives_an_empty_path_zero_velocity_and_a_report(jackal_node):
     h, _ = jackal_node
     t0 = time.monotonic()
@@ -263,7 +354,7 @@ def test_a_walled_off_goal_gives_an_empty_path_zero_velocity_and_a_report(jackal
 
 
 def test_bad_inputs_are_dropped_counted_and_reported(jackal_node):
-    h, proc = jackal_node
+    h, node = jackal_node
     grid = cost_grid_to_occupancy_grid(h.window())
     grid.info.width += 1  # data no longer fills the grid
     h.costmap_pub.publish(grid)
@@ -278,16 +369,35 @@ def test_bad_inputs_are_dropped_counted_and_reported(jackal_node):
     t0 = time.monotonic()
     keys = ("bad.costmap_truncated", "bad.odometry_nan", "bad.goal_frame")
     assert h.run(3.0, until=lambda: h.diags[-1][0] > t0 and all(k in h.diags[-1][3] for k in keys)), h.diags[-1:]
-    assert proc.poll() is None and h.cmds[-1][0] > t0
+    assert node.proc.poll() is None and h.cmds[-1][0] > t0
     assert h.diags[-1][3]["state"] == "no_path"  # the map-frame goal did not replace the current one
+
+
+def test_a_subscriber_of_the_other_type_is_warned_about_once_naming_both_types(jackal_node):
+    h, node = jackal_node
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=DOMAIN_BASE)
+    listener = rclpy.create_node("twist_listener", context=context)  # own participant: another type
+    try:
+        listener.create_subscription(Twist, "/cmd_vel", lambda msg: None, 10)
+        assert h.run(10.0, until=lambda: node.saw("/twist_listener")), node.output()
+        assert h.run(3.0, until=lambda: h.diags[-1][3].get("cmd_vel_wrong_type_subscribers") == "1")
+        h.run(2.5)  # more graph polls: still one line
+    finally:
+        listener.destroy_node()
+        rclpy.shutdown(context=context)
+    (line,) = node.lines_with("/twist_listener")
+    assert "WARN" in line
+    assert ("/cmd_vel: subscriber /twist_listener takes geometry_msgs/msg/Twist but this node publishes "
+            "geometry_msgs/msg/TwistStamped; set stamped_cmd_vel: false") in line
 
 
 def test_stamped_commands_on_simulated_time():
     domain = DOMAIN_BASE + 1
-    proc = spawn(domain, "stamped_cmd_vel:=true", "use_sim_time:=true", "base_frame:=jackal_base")
     h = Harness(domain, stamped=True, sim_time=True)
+    node = NodeProcess(domain, "stamped_cmd_vel:=true", "use_sim_time:=true", "base_frame:=jackal_base")
     try:
-        assert h.run(20.0, until=lambda: len(h.cmds) > 3), stop_process(proc)
+        assert h.run(30.0, until=lambda: len(h.cmds) > 3), node.output()
         stamps = np.asarray([c[3].header.stamp.sec + c[3].header.stamp.nanosec * 1e-9 for c in h.cmds])
         assert stamps.min() >= 1000.0 and stamps.max() <= h.sim_now + 1e-6  # the ROS clock is /clock
         assert h.cmds[-1][3].header.frame_id == "jackal_base"
@@ -306,16 +416,38 @@ def test_stamped_commands_on_simulated_time():
         assert resumed and all(c[1] > 0.1 for c in resumed)
     finally:
         h.close()
-        output = stop_process(proc)
-    assert proc.returncode == 0, output
+        output = node.stop()
+    assert node.returncode == 0, output
 
 
-def test_bad_parameters_stop_the_node_with_one_line():
-    proc = spawn(DOMAIN_BASE + 1, "planner.controller.cruise:=1.0")
-    output = stop_process(proc) if proc.wait(timeout=30) is None else proc.stdout.read()
-    assert proc.returncode == 2
-    lines = output.strip().splitlines()
-    assert len(lines) == 1 and "unknown parameter 'planner.controller.cruise'" in lines[0]
+def test_an_unknown_parameter_is_warned_about_and_twist_overrides_the_profile():
+    domain = DOMAIN_BASE + 2
+    h = Harness(domain, stamped=False)
+    node = NodeProcess(domain, "robot:=husky", "stamped_cmd_vel:=false", "planner.controller.cruise:=1.0")
+    try:
+        assert h.run(30.0, until=lambda: node.saw("ready:")), node.output()
+        assert h.run(5.0, until=lambda: h.cmds), "no plain Twist zeros on start-up"
+        assert node.proc.poll() is None  # still running
+    finally:
+        h.close()
+        output = node.stop()
+    assert node.returncode == 0, output
+    (warning,) = node.lines_with("unknown parameter")
+    assert "'planner.controller.cruise' ignored; did you mean 'planner.controller.cruise_speed'?" in warning
+    ready = node.lines_with("ready:")[0]
+    assert "husky" in ready and "commands geometry_msgs/msg/Twist on /cmd_vel" in ready
+    assert all(zero(c) for c in h.cmds)
+
+
+def test_a_bad_parameter_value_stops_the_node_with_one_line():
+    node = NodeProcess(DOMAIN_BASE + 2, "control_rate:=500.0")
+    node.proc.wait(timeout=60)
+    output = node.stop()
+    assert node.returncode == 2, output
+    # One line (after the start-up info on the DDS settings), no traceback.
+    lines = [line for line in output.strip().splitlines() if not line.startswith("[INFO]")]
+    assert len(lines) == 1 and lines[0].startswith("planner_node: error: "), output
+    assert "control_rate: 500.0 is above the maximum 100.0" in lines[0]
 
 
 def test_planner_parameters_override_single_robot_file_values():
@@ -324,5 +456,19 @@ def test_planner_parameters_override_single_robot_file_values():
                                                 "planner.search.inflation_radius": 0.5})
     assert tuned.controller.cruise_speed == 0.3 and tuned.search.inflation_radius == 0.5
     assert tuned.controller.horizon == jackal.controller.horizon and tuned.search.cost_weight == jackal.search.cost_weight
+    assert effective_planner_config("jackal", {"planner.search.inflation_radius": ""}).search.inflation_radius is None
     assert effective_planner_config("husky", {}).controller.cruise_speed == 0.5
     assert PlannerNodeConfig().control_rate == 10.0 and PlannerNodeConfig().input_timeout == 0.5
+
+
+def test_the_shipped_parameter_file_is_keyed_for_any_namespace_and_matches_the_defaults():
+    document = read_yaml(PLANNER_YAML)
+    assert list(document) == ["/**/planner_node"]
+    values = dict(ros_parameters(document, "planner_node"))
+    defaults = flatten(PlannerNodeConfig)
+    assert set(values) <= set(defaults), set(values) - set(defaults)
+    assert values["stamped_cmd_vel"] == "" and values["base_frame"] == ""  # "" = the robot profile's
+    for name, default in defaults.items():  # as the node reads them: "" is None where None is allowed
+        if default is None and values.get(name) == "":
+            values[name] = None
+    assert load_config(PlannerNodeConfig, values, where="planner_node") == PlannerNodeConfig()

@@ -4,9 +4,12 @@
     nav.set_costmap(grid, now); nav.set_odometry(x, y, yaw, v, w, now); nav.set_goal(gx, gy, now)
     plan = nav.replan(now)          # None while it cannot plan (no goal, stale inputs, goal reached)
     cmd = nav.control(now)          # NavCommand(v, w, state, detail): zero unless `state` is moving
+    nav.cancel_goal()               # drop the goal: idle until a new one
 
 Zero velocity whenever the costmap or the odometry is older than the timeout (or missing), when no
-path exists, and once the goal is reached (until a new goal arrives). Times are seconds on whatever
+path exists, and once the goal is reached (until a new goal arrives). Without a goal (none yet,
+reached, cancelled) the navigator is idle: `IdleCommands` then lets a few zero commands out and
+nothing more, so a teleop or twist_mux input can drive the robot. Times are seconds on whatever
 clock the caller uses (the node uses the ROS clock, so simulated time works).
 """
 from __future__ import annotations
@@ -28,9 +31,13 @@ NO_ODOMETRY = "no_odometry"
 STALE_COSTMAP = "stale_costmap"
 STALE_ODOMETRY = "stale_odometry"
 NO_PATH = "no_path"
+CANCELLED = "cancelled"
+CONTROL_ERROR = "error"  # planning or control raised: zero velocity, reported, the node keeps running
 MOVING = (DRIVING, ROTATING)
+# No goal to drive to: the robot is left to other command sources.
+IDLE = (WAITING, GOAL_REACHED, CANCELLED)
 STATES = (WAITING, NO_COSTMAP, NO_ODOMETRY, STALE_COSTMAP, STALE_ODOMETRY, NO_PATH, GOAL_REACHED, BLOCKED,
-          DRIVING, ROTATING)
+          DRIVING, ROTATING, CANCELLED, CONTROL_ERROR)
 
 # A goal within this distance of the current one is the same goal re-sent (bags repeat it at 1 Hz).
 SAME_GOAL = 1e-3
@@ -46,6 +53,40 @@ class NavCommand:
     @property
     def moving(self) -> bool:
         return self.state in MOVING
+
+    @property
+    def idle(self) -> bool:
+        return self.state in IDLE
+
+
+class IdleCommands:
+    """Which control ticks publish a command: every one while a goal is active; on going idle
+    `zero_commands` zeros (the robot stops even if one is lost), then none until the next goal.
+
+    Call `publish(idle, delivered)` once per tick. A zero sent while nobody subscribes (the base not
+    up yet) is not counted: the zeros are for a listener. Starting up counts as going idle.
+    """
+
+    def __init__(self, zero_commands: int) -> None:
+        if zero_commands < 1:
+            raise ValueError("zero_commands must be at least 1")
+        self.zero_commands = int(zero_commands)
+        self.left = self.zero_commands
+
+    def publish(self, idle: bool, delivered: bool = True) -> bool:
+        if not idle:
+            self.left = self.zero_commands
+            return True
+        if self.left <= 0:
+            return False
+        if delivered:
+            self.left -= 1
+        return True
+
+    @property
+    def silent(self) -> bool:
+        """Idle with every zero sent: nothing goes out until the next goal."""
+        return self.left <= 0
 
 
 class Navigator:
@@ -64,6 +105,7 @@ class Navigator:
         self.odometry_time: float | None = None
         self.goal: tuple[float, float] | None = None
         self.goal_reached = False
+        self.cancelled_goal: tuple[float, float] | None = None  # the last goal dropped by cancel_goal
         self.plan: Plan | None = None
         self.plan_time: float | None = None
         self.last_replan_s = 0.0  # seconds the last replan took (wall clock)
@@ -76,10 +118,23 @@ class Navigator:
         self.pose, self.velocity, self.odometry_time = (float(x), float(y), float(yaw)), (float(v), float(w)), float(now)
 
     def set_goal(self, x: float, y: float, now: float) -> bool:
-        """True for a new goal (which clears 'goal reached' and the old plan); a re-sent goal changes nothing."""
-        if self.goal is not None and math.hypot(x - self.goal[0], y - self.goal[1]) < SAME_GOAL:
+        """True for a new goal (which clears 'goal reached' and the old plan); a re-sent goal changes
+        nothing, and neither does a re-send of the goal just cancelled (a bag repeating it at 1 Hz
+        must not undo the cancel)."""
+        previous = self.goal if self.goal is not None else self.cancelled_goal
+        if previous is not None and math.hypot(x - previous[0], y - previous[1]) < SAME_GOAL:
             return False
         self.goal, self.goal_reached, self.plan, self.plan_time = (float(x), float(y)), False, None, None
+        self.cancelled_goal = None
+        self.controller.reset()
+        return True
+
+    def cancel_goal(self) -> bool:
+        """Drop the goal and its plan (the robot stops, then idles); False when there was none to drop."""
+        if self.goal is None:
+            return False
+        self.cancelled_goal, self.goal = self.goal, None
+        self.goal_reached, self.plan, self.plan_time = False, None, None
         self.controller.reset()
         return True
 
@@ -121,6 +176,8 @@ class Navigator:
 
     def control(self, now: float) -> NavCommand:
         if self.goal is None:
+            if self.cancelled_goal is not None:
+                return NavCommand(0.0, 0.0, CANCELLED, "goal cancelled; waiting for a new one")
             return NavCommand(0.0, 0.0, WAITING, "no goal")
         problem = self.input_problem(now)
         if problem is not None:

@@ -46,6 +46,16 @@ lidar_mount:                   # lidar frame in base_link
   pitch_deg: 0.0
   yaw_deg: 0.0
 
+command:                       # what the base takes on cmd_vel (the planner's stamped_cmd_vel / base_frame override it)
+  # Clearpath's ROS 2 Jazzy bases take geometry_msgs/TwistStamped, in base_link:
+  #  - clearpathrobotics/cpr-documentation, docs_versioned_docs/version-ros2jazzy/ros/tutorials/driving.mdx
+  #    (docs.clearpathrobotics.com, "Driving a Robot", ROS 2 Jazzy): teleop_twist_keyboard with
+  #    `-p stamped:=true`, and `ros2 topic pub /cmd_vel geometry_msgs/msg/TwistStamped ...`;
+  #  - clearpathrobotics/clearpath_nav2_demos, config/j100/nav2.yaml: collision_monitor publishes
+  #    cmd_vel with enable_stamped_cmd_vel: true and base_frame_id: "base_link".
+  type: TwistStamped           # Twist or TwistStamped
+  frame_id: base_link
+
 planner:                       # TERP-style planner (ganav_core.planner); ROS parameters planner.* override it
   search:
     cost_weight: 5.0           # step cost = step length x (1 + cost_weight x mean cell cost / 100)
