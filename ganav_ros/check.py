@@ -25,11 +25,12 @@ MESSAGE_TYPES = [
     ("geometry_msgs.msg", "TwistStamped"),
     ("diagnostic_msgs.msg", "DiagnosticArray"),
     ("rosgraph_msgs.msg", "Clock"),
+    ("std_msgs.msg", "Empty"),
 ]
 
 
 def check_ros(node_name: str = "ganav_ros_check") -> list[str]:
-    """Returns one line per checked item; raises on the first failure."""
+    """The DDS settings line, then one line per checked item; raises on the first failure."""
     settings = prepare_node_environment()
     import rclpy
     from rclpy.serialization import deserialize_message, serialize_message

@@ -85,3 +85,20 @@ def test_a_node_process_keeps_the_users_domain_and_says_what_it_chose():
     assert out.returncode == 0, out.stderr
     assert "discovery range LOCALHOST (chosen here: it was unset)" in out.stdout
     assert "on ROS_DOMAIN_ID 97" in out.stdout
+
+
+def test_the_clearpath_topics_file_names_known_parameters_only():
+    import yaml
+
+    from ganav_core.config import load_config, ros_parameters
+    from ganav_ros.node_configs import CostmapNodeConfig, PlannerNodeConfig, SegmentationNodeConfig
+    from ganav_ros.params import flatten
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    document = yaml.safe_load(open(os.path.join(root, "params", "clearpath.yaml")))
+    for name, cls in (("segmentation_node", SegmentationNodeConfig), ("costmap_node", CostmapNodeConfig),
+                      ("planner_node", PlannerNodeConfig)):
+        values = ros_parameters(document, name)
+        assert values and set(values) <= set(flatten(cls)), name
+        assert all(not topic.startswith("/") for topic in values.values())  # they follow the namespace
+        load_config(cls, values, where=name)

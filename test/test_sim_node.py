@@ -1,4 +1,5 @@
-"""sim_node over real DDS: the bag's topics on simulated time, driven by /cmd_vel, stopping without it."""
+"""sim_node over real DDS: the bag's topics on simulated time, driven by /cmd_vel (TwistStamped, as the
+jackal profile says), stopping without it."""
 import math
 import time
 
@@ -18,7 +19,7 @@ def test_sim_node_publishes_on_sim_time_and_follows_cmd_vel():
     params = {"time_mode": "sim", "sync_topic": "", "camera_width": 160, "camera_height": 120,
               "lidar_azimuth_step": 2.0, "cmd_timeout": 0.3}
     with node_process("ganav_ros.sim_node", params, domain) as proc, Peer(domain) as peer:
-        from geometry_msgs.msg import Twist
+        from geometry_msgs.msg import TwistStamped
         from nav_msgs.msg import Odometry
         from rclpy.qos import qos_profile_sensor_data
         from rosgraph_msgs.msg import Clock
@@ -32,12 +33,13 @@ def test_sim_node_publishes_on_sim_time_and_follows_cmd_vel():
         sub(Odometry, "/odom", got["odom"].append, 100)
         sub(Clock, "/clock", got["clock"].append, 100)
         sub(Image, "/ganav/groups_gt", got["gt"].append, 10)
-        pub = peer.node.create_publisher(Twist, "/cmd_vel", 10)
+        pub = peer.node.create_publisher(TwistStamped, "/cmd_vel", 10)  # as a Clearpath Jazzy base takes it
         assert wait_for(lambda: len(got["odom"]) > 5, 30), proc.poll()
         clock = lambda: got["clock"][-1].clock.sec + got["clock"][-1].clock.nanosec * 1e-9  # noqa: E731
         t_start = clock()
-        cmd = Twist()
-        cmd.linear.x = 0.5
+        cmd = TwistStamped()
+        cmd.header.frame_id = "base_link"
+        cmd.twist.linear.x = 0.5
         while clock() - t_start < 2.0:  # drive 2 s of simulated time
             pub.publish(cmd)
             time.sleep(0.02)
