@@ -1,16 +1,31 @@
-"""`python -m ganav_ros.latency_bench`: the stack's latency over real DDS, and bag replay speed.
+"""`python -m ganav_ros.latency_bench`: the stack's latency and frame loss over real DDS, with the shipped
+Fast DDS profile and without it, and bag replay speed.
 
-The segmentation, costmap and planner nodes run as processes (as `ganav-ros launch` starts them);
-a probe node in this process plays the robot: a 640 x 480 rgb8 camera at 10 or 30 Hz (phases
-interleaved: 10, 30, 10, 30, ...), CameraInfo with each frame, a LiDAR scan at 10 Hz, odometry at
-50 Hz and a goal, all stamped with the wall clock as they go out, and listens to /ganav/groups,
-/ganav/costmap and /cmd_vel.
+The segmentation, costmap and planner nodes run as processes (as `ganav-ros launch` starts them); a
+probe node plays the robot: a camera at 10 or 30 Hz (phases interleaved: 10, 30, 10, 30, ...),
+CameraInfo with each frame, a LiDAR scan at 10 Hz, odometry at 50 Hz and a goal, all stamped with
+the wall clock as they go out, and it listens to /ganav/groups, /ganav/costmap, /cmd_vel (the type
+the planner publishes, read from the graph) and /diagnostics.
 
-Latency of a camera frame = arrival of the first /cmd_vel after the first costmap that arrived
-after that frame's group mask, minus the frame's stamp: everything a frame goes through before
-the robot can act on it (segmentation, transport, costmap integration and its 5 Hz publishing, the
-planner's 10 Hz control tick). Frames the segmentation node never answered are drops (it keeps
-only the newest frame, so a slow CPU drops instead of queueing).
+Cameras: raw rgb8 at 640 x 480 (922 kB a frame), raw rgb8 at 1280 x 720 (2.76 MB; the synthetic
+camera rendered at that size, same field of view) and JPEG quality 90 at 640 x 480.
+
+Every camera runs twice, with params/dds/fastdds_large_frames.xml and without any profile. Fast DDS
+reads FASTRTPS_DEFAULT_PROFILES_FILE once per process and the sender's shared-memory segment is
+what matters, so each run (the nodes and the probe) is a process of its own started with its own
+environment (`--one`); all of them on localhost discovery in the benchmark's own domain.
+
+Per camera rate:
+- lost: frames published that never reached segmentation_node: the frames of a phase minus what the
+  node's /diagnostics `received` counter grew by over it (the camera pauses at the end of each phase
+  until the counters have been read, so no frame is in flight at the boundaries). These are the
+  frames the node's own `lost` counter (gaps in publication sequence numbers) counts.
+- unanswered: frames without a /ganav/groups answer (lost ones, and those the node replaced by a
+  newer frame before segmenting them: it keeps only the newest, so a slow CPU drops, never queues).
+- latency of a camera frame: the first /cmd_vel after the first costmap that arrived after that
+  frame's group mask, minus the frame's stamp: everything a frame goes through before the robot can
+  act on it (segmentation, transport, costmap integration and its 5 Hz publishing, the planner's
+  10 Hz control tick).
 
 Replay: `ganav-ros replay --max` of the sample bag into a recorder of all its topics.
 """
@@ -21,10 +36,12 @@ import json
 import math
 import os
 import struct
+import subprocess
 import sys
 import tempfile
 import threading
 import time
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -32,9 +49,59 @@ import numpy as np
 from ganav_core.errors import GanavError
 from ganav_core.paths import params_dir
 
-from .dds import localhost_dds
+from .dds import DEMO_DOMAIN_ID, large_frames_profile, pin_to_localhost
 
 STAMP = struct.Struct("<iI")  # builtin_interfaces/Time right after the 4-byte CDR encapsulation header
+PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+PROFILES = ("with", "without")  # the shipped large-frames profile, or none (Fast DDS's defaults)
+SEGMENTATION_STATUS = "ganav/segmentation_node"
+PLANNER_STATUS = "ganav/planner_node"
+COUNTERS = ("received", "processed", "dropped", "lost")
+COMMAND_TYPES = ("geometry_msgs/msg/TwistStamped", "geometry_msgs/msg/Twist")
+
+
+@dataclass(frozen=True)
+class Camera:
+    """One camera configuration of the probe."""
+
+    encoding: str  # "rgb8" (sensor_msgs/Image) or "jpeg" (CompressedImage, quality 90)
+    width: int
+    height: int
+
+    @property
+    def label(self) -> str:
+        return f"{self.encoding} {self.width}x{self.height}"
+
+
+CAMERAS = {"rgb8": Camera("rgb8", 640, 480), "rgb8_1280x720": Camera("rgb8", 1280, 720),
+           "jpeg": Camera("jpeg", 640, 480)}
+
+
+@dataclass(frozen=True)
+class StackBenchConfig:
+    """One stack measurement: the robot, the camera schedule and the segmentation node's parameters."""
+
+    robot: str = "jackal"
+    rates_hz: tuple[float, ...] = (10.0, 30.0)
+    phase_s: float = 8.0  # per rate and round
+    rounds: int = 2
+    warmup_s: float = 4.0
+    settle_s: float = 0.5  # camera off at the end of a phase, then the node's counters are read
+    ready_timeout_s: float = 120.0  # for every node to answer once
+    # The node's counters are read at this rate (its default is 1 Hz) so a phase ends promptly.
+    diagnostics_rate_hz: float = 5.0
+    segmentation: dict = field(default_factory=dict)  # segmentation_node parameters
+
+    def check(self) -> None:
+        if not self.rates_hz or min(self.rates_hz) <= 0:
+            raise GanavError("--rates must be positive")
+        if self.phase_s <= 0 or self.rounds < 1 or self.warmup_s < 0:
+            raise GanavError("--phase must be positive, --rounds at least 1, --warmup not negative")
+
+    def expected_s(self) -> float:
+        """An upper bound of one run's length, for the parent's time-out."""
+        phases = self.rounds * len(self.rates_hz) * (self.phase_s + self.settle_s + 3.0)
+        return self.ready_timeout_s + self.warmup_s + phases + 60.0
 
 
 def _restamp(template: bytes, stamp_ns: int) -> bytes:
@@ -48,7 +115,7 @@ def _stamp_of(data: bytes) -> int:
     return sec * 1_000_000_000 + nsec
 
 
-def _templates(robot: str, jpeg: bool = False) -> dict[str, bytes]:
+def _templates(robot: str, camera: Camera) -> dict[str, bytes]:
     """CDR bytes of one camera frame, its CameraInfo, a scan, odometry and the goal (stamps patched later)."""
     from ganav_core.bags import messages as m
     from ganav_core.robots import load_robot
@@ -59,13 +126,15 @@ def _templates(robot: str, jpeg: bool = False) -> dict[str, bytes]:
 
     profile = load_robot(robot)
     world = make_world("trail", 1)
-    session = SimSession(world, profile, seed=1)
+    lens = replace(profile.camera, width=camera.width, height=camera.height)  # same field of view
+    session = SimSession(world, profile, seed=1, camera=lens)
     rgb, _ = session.camera_frame()
     goal = world.goal
     store = m.typestore()
+    image = (store.serialize_cdr(m.compressed_image_msg(rgb, 0, CAMERA_FRAME, quality=90), m.COMPRESSED_IMAGE)
+             if camera.encoding == "jpeg" else store.serialize_cdr(m.image_msg(rgb, 0, CAMERA_FRAME), m.IMAGE))
     out = {
-        "image": (store.serialize_cdr(m.compressed_image_msg(rgb, 0, CAMERA_FRAME, quality=90), m.COMPRESSED_IMAGE)
-                  if jpeg else store.serialize_cdr(m.image_msg(rgb, 0, CAMERA_FRAME), m.IMAGE)),
+        "image": image,
         "info": store.serialize_cdr(m.camera_info_msg(session.intrinsics, 0, CAMERA_FRAME), m.CAMERA_INFO),
         "points": store.serialize_cdr(m.pointcloud_msg(session.lidar_scan(), 0, LIDAR_FRAME), m.POINT_CLOUD2),
         "odom": store.serialize_cdr(m.odometry_msg(session.odometry(), 0), m.ODOMETRY),
@@ -77,13 +146,23 @@ def _templates(robot: str, jpeg: bool = False) -> dict[str, bytes]:
     return {k: bytes(v) for k, v in out.items()}
 
 
+def _counters(values: dict[str, str]) -> dict[str, int]:
+    out = {}
+    for key in COUNTERS:
+        try:
+            out[key] = int(float(values[key]))
+        except (KeyError, ValueError):
+            raise GanavError(f"segmentation_node's /diagnostics has no number {key!r}: {values}") from None
+    return out
+
+
 class Probe:
     """The robot side: publishes sensors on a schedule and timestamps what comes back."""
 
-    def __init__(self, templates: dict[str, bytes], jpeg: bool = False) -> None:
+    def __init__(self, templates: dict[str, bytes], camera: Camera) -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
-        from geometry_msgs.msg import PoseStamped, Twist
+        from geometry_msgs.msg import PoseStamped
         from nav_msgs.msg import OccupancyGrid, Odometry
         from rclpy.executors import MultiThreadedExecutor
         from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -94,26 +173,29 @@ class Probe:
         rclpy.init(context=self.context)
         self.node = rclpy.create_node("ganav_latency_probe", context=self.context)
         sensor = QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
-        reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+        self.reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
         latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
         n = self.node
-        camera = (CompressedImage, "/camera/image_raw/compressed") if jpeg else (Image, "/camera/image_raw")
-        self.pubs = {"image": n.create_publisher(*camera, sensor),
+        image = (CompressedImage, "/camera/image_raw/compressed") if camera.encoding == "jpeg" else \
+            (Image, "/camera/image_raw")
+        self.pubs = {"image": n.create_publisher(*image, sensor),
                      "info": n.create_publisher(CameraInfo, "/camera/camera_info", sensor),
                      "points": n.create_publisher(PointCloud2, "/lidar/points", sensor),
-                     "odom": n.create_publisher(Odometry, "/odom", reliable),
+                     "odom": n.create_publisher(Odometry, "/odom", self.reliable),
                      "goal": n.create_publisher(PoseStamped, "/goal_pose", latched)}
         self.frames: list[int] = []  # camera stamps published
         self.groups: list[tuple[int, int]] = []  # (arrival ns, stamp ns)
         self.costmaps: list[tuple[int, int]] = []
         self.commands: list[int] = []  # arrival ns
-        self.diagnostics: dict[str, dict[str, str]] = {}
+        self.command_type = ""
+        self.planner_state = ""
+        self._lock = threading.Lock()
+        self.segmentation: list[tuple[int, dict[str, str]]] = []  # (stamp ns, values) of its /diagnostics
         n.create_subscription(Image, "/ganav/groups", lambda d: self.groups.append((time.time_ns(), _stamp_of(d))),
                               sensor, raw=True)
         n.create_subscription(OccupancyGrid, "/ganav/costmap",
                               lambda d: self.costmaps.append((time.time_ns(), _stamp_of(d))), latched, raw=True)
-        n.create_subscription(Twist, "/cmd_vel", lambda d: self.commands.append(time.time_ns()), reliable, raw=True)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 50)
         self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
         self.executor.add_node(n)
@@ -121,19 +203,63 @@ class Probe:
         self._spin.start()
 
     def _on_diagnostics(self, msg) -> None:
+        stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         for status in msg.status:
-            self.diagnostics[status.name] = {kv.key: kv.value for kv in status.values}
+            if status.name == SEGMENTATION_STATUS:
+                with self._lock:
+                    self.segmentation.append((stamp, {kv.key: kv.value for kv in status.values}))
+            elif status.name == PLANNER_STATUS:
+                self.planner_state = next((kv.value for kv in status.values if kv.key == "state"), "")
+
+    def listen_to_commands(self) -> bool:
+        """Subscribe /cmd_vel as the type the planner publishes it (TwistStamped or Twist), once the
+        graph shows it; True when subscribed."""
+        if self.command_type:
+            return True
+        from geometry_msgs.msg import Twist, TwistStamped
+
+        infos = self.node.get_publishers_info_by_topic("/cmd_vel")
+        types = [i.topic_type for i in infos if i.node_name == "planner_node"] or [i.topic_type for i in infos]
+        if not types:
+            return False
+        if types[0] not in COMMAND_TYPES:
+            raise GanavError(f"/cmd_vel is published as {types[0]}; the probe takes {' or '.join(COMMAND_TYPES)}")
+        self.command_type = types[0]
+        msg_type = TwistStamped if types[0].endswith("TwistStamped") else Twist
+        self.node.create_subscription(msg_type, "/cmd_vel", lambda d: self.commands.append(time.time_ns()),
+                                      self.reliable, raw=True)
+        return True
+
+    def counters_after(self, stamp_ns: int, timeout_s: float, keep_alive) -> dict[str, int]:
+        """segmentation_node's counters from its first /diagnostics stamped after `stamp_ns`;
+        `keep_alive(seconds)` runs while waiting (it keeps odometry and scans going)."""
+        deadline = time.monotonic() + timeout_s
+        while True:
+            with self._lock:
+                later = [values for stamp, values in self.segmentation if stamp >= stamp_ns]
+            if later:
+                return _counters(later[0])
+            if time.monotonic() > deadline:
+                raise GanavError(f"no /diagnostics from segmentation_node within {timeout_s:.0f} s")
+            keep_alive(0.05)
+
+    def latest_segmentation(self) -> dict[str, str]:
+        with self._lock:
+            return dict(self.segmentation[-1][1]) if self.segmentation else {}
 
     def publish(self, key: str, stamp_ns: int) -> None:
         self.pubs[key].publish(_restamp(self.templates[key], stamp_ns))
 
-    def drive(self, camera_hz: float, seconds: float, stop: threading.Event | None = None) -> tuple[int, int]:
-        """Publish on schedule for `seconds`; returns the (first, last) camera stamps of the span."""
-        period = {"odom": 1 / 50, "points": 1 / 10, "image": 1 / camera_hz}
+    def drive(self, camera_hz: float, seconds: float, camera: bool = True) -> tuple[int | None, int | None]:
+        """Publish on schedule for `seconds` (`camera` False: odometry and scans only); returns the
+        (first, last) camera stamps of the span."""
+        period = {"odom": 1 / 50, "points": 1 / 10, "goal": 1.0}  # the goal re-sent, as bags repeat it
+        if camera:
+            period["image"] = 1 / camera_hz
         start = time.monotonic()
         due = {k: start for k in period}
         first = last = None
-        while time.monotonic() - start < seconds and not (stop and stop.is_set()):
+        while time.monotonic() - start < seconds:
             key = min(due, key=due.get)
             delay = due[key] - time.monotonic()
             if delay > 0:
@@ -167,6 +293,13 @@ def _first_after(times: np.ndarray, t: np.ndarray) -> np.ndarray:
     return out
 
 
+def _stats(values_ns) -> dict:
+    ms = np.asarray(values_ns, float) / 1e6
+    if not ms.size:
+        return {"median_ms": None, "p95_ms": None}
+    return {"median_ms": float(np.median(ms)), "p95_ms": float(np.percentile(ms, 95))}
+
+
 def phase_figures(frames, groups, costmaps, commands, first: int, last: int) -> dict:
     """Latency figures of the camera frames stamped in [first, last] (all times in ns)."""
     frames = np.asarray([f for f in frames if first <= f <= last], np.int64)
@@ -179,31 +312,72 @@ def phase_figures(frames, groups, costmaps, commands, first: int, last: int) -> 
     k = _first_after(np.asarray(sorted(a for a, _ in costmaps), float), g)
     c = _first_after(np.asarray(sorted(commands), float), k)
     done = np.isfinite(c)
-
-    def stats(values_ns) -> dict:
-        ms = np.asarray(values_ns, float) / 1e6
-        if not ms.size:
-            return {"median_ms": None, "p95_ms": None}
-        return {"median_ms": float(np.median(ms)), "p95_ms": float(np.percentile(ms, 95))}
-
     published = int(frames.size)
     return {"frames": published, "answered": int(stamps.size),
-            "dropped_pct": 100.0 * (1 - stamps.size / published) if published else None,
-            "camera_to_cmd_vel": stats(c[done] - stamps[done]), "camera_to_groups": stats(g - stamps),
-            "groups_to_costmap": stats((k - g)[np.isfinite(k)]), "costmap_to_cmd_vel": stats((c - k)[done])}
+            "unanswered_pct": 100.0 * (1 - stamps.size / published) if published else None,
+            "camera_to_cmd_vel": _stats(c[done] - stamps[done]), "camera_to_groups": _stats(g - stamps),
+            "groups_to_costmap": _stats((k - g)[np.isfinite(k)]), "costmap_to_cmd_vel": _stats((c - k)[done])}
 
 
-def measure_stack(robot: str, rates: list[float], phase_s: float, rounds: int, warmup_s: float,
-                  node_params: dict, jpeg: bool = False, ready_timeout: float = 120.0) -> dict:
-    """One stack, camera rates interleaved; `jpeg`: the camera as CompressedImage (JPEG quality 90)."""
+def loss_figures(published: int, before: dict[str, int], after: dict[str, int]) -> dict:
+    """Frames of one phase that never reached the node, from its counters before and after the phase."""
+    delta = {key: after[key] - before[key] for key in COUNTERS}
+    not_received = max(published - delta["received"], 0)
+    return {"lost": not_received, "lost_pct": 100.0 * not_received / published if published else None,
+            "node_counters": delta}
+
+
+def _merge(phases: list[dict]) -> dict:
+    """Phases of one rate together: counts summed, medians and p95 as the frame-weighted mean of the phases."""
+    frames = sum(p["frames"] for p in phases)
+    answered = sum(p["answered"] for p in phases)
+    out = {"frames": frames, "answered": answered,
+           "unanswered_pct": 100.0 * (1 - answered / frames) if frames else None}
+    if all("lost" in p for p in phases):
+        lost = sum(p["lost"] for p in phases)
+        out["lost"] = lost
+        out["lost_pct"] = 100.0 * lost / frames if frames else None
+        out["node_counters"] = {key: sum(p["node_counters"][key] for p in phases) for key in COUNTERS}
+    for key in ("camera_to_cmd_vel", "camera_to_groups", "groups_to_costmap", "costmap_to_cmd_vel"):
+        out[key] = {}
+        for stat in ("median_ms", "p95_ms"):
+            values = [(p[key][stat], p["answered"]) for p in phases if p[key][stat] is not None]
+            weight = sum(w for _, w in values)
+            out[key][stat] = sum(v * w for v, w in values) / weight if weight else None
+    return out
+
+
+def _check_node_profiles(dds_lines: dict[str, str], expected: str) -> None:
+    """Every node's start-up DDS line names the profile this run is about."""
+    want = f"profile {expected}" if expected else "profile none"
+    for name in ("segmentation_node", "costmap_node", "planner_node"):
+        line = dds_lines.get(name)
+        if line is None:
+            raise GanavError(f"latency bench: {name} did not log its DDS settings")
+        if want not in line:
+            raise GanavError(f"latency bench: {name} did not start with {want!r}: {line}")
+
+
+def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
+    """One stack and one camera in this process's DDS environment (profile or not), rates interleaved."""
     from .launcher import Stack, stack_spec
 
-    templates = _templates(robot, jpeg)
-    node_params = {**node_params, "compressed": jpeg}
-    overrides = {"segmentation_node": node_params, "costmap_node": {}, "planner_node": {}}
-    stack = Stack(stack_spec(robot, None, overrides=overrides), echo=lambda line: None)
-    domain = os.environ["ROS_DOMAIN_ID"]
-    probe = Probe(templates, jpeg)
+    cfg.check()
+    camera = CAMERAS[camera_name]
+    templates = _templates(cfg.robot, camera)
+    seg_params = {**cfg.segmentation, "compressed": camera.encoding == "jpeg",
+                  "diagnostics_rate": cfg.diagnostics_rate_hz}
+    overrides = {"segmentation_node": seg_params, "costmap_node": {}, "planner_node": {}}
+    dds_lines: dict[str, str] = {}
+
+    def echo(line: str) -> None:  # "[node] [INFO] [...] [node]: DDS: domain ..."
+        if "DDS: domain" in line and line.startswith("["):
+            dds_lines.setdefault(line[1:line.index("]")], line)
+
+    profile_file = os.environ.get(PROFILE_VARIABLE, "")
+    load = list(os.getloadavg())
+    stack = Stack(stack_spec(cfg.robot, None, overrides=overrides), echo=echo, env=dict(os.environ))
+    probe = Probe(templates, camera)
     stack.start()
     dead: list[str] = []
     watching = threading.Event()
@@ -221,56 +395,92 @@ def measure_stack(robot: str, rates: list[float], phase_s: float, rounds: int, w
         if dead:
             raise GanavError(f"latency bench: {dead[0]} exited: " + " | ".join(stack.tails[dead[0]][-3:]))
 
+    rates = list(cfg.rates_hz)
+    phases = []
     try:
         probe.publish("goal", time.time_ns())
-        deadline = time.monotonic() + ready_timeout
-        while not (probe.groups and probe.costmaps and probe.commands):  # every node is up and answering
+        deadline = time.monotonic() + cfg.ready_timeout_s
+
+        def driving() -> bool:  # a command after the first costmap: the planner has the goal and drives
+            return bool(probe.costmaps and probe.commands and probe.commands[-1] > probe.costmaps[0][0])
+
+        while not (probe.groups and driving()):  # every node is up and answering
             check()
             if time.monotonic() > deadline:
-                raise GanavError(f"latency bench: no answer from the stack within {ready_timeout:.0f} s")
+                missing = [name for name, got in (("/ganav/groups", probe.groups), ("/ganav/costmap", probe.costmaps),
+                                                  ("/cmd_vel after a costmap", driving())) if not got]
+                raise GanavError(f"latency bench: nothing on {', '.join(missing)} within {cfg.ready_timeout_s:.0f} s "
+                                 f"(planner state {probe.planner_state or 'unknown'})")
+            probe.listen_to_commands()
             probe.drive(rates[0], 0.5)
-        probe.drive(rates[0], warmup_s)
-        phases = []
-        for _ in range(rounds):
+        _check_node_profiles(dds_lines, profile_file)
+        probe.drive(rates[0], cfg.warmup_s)
+
+        def pause() -> dict[str, int]:
+            """Camera off until the node has reported counters that include every frame sent so far."""
+            end = time.time_ns()
+            probe.drive(rates[0], cfg.settle_s, camera=False)
+            return probe.counters_after(end + int(0.6 * cfg.settle_s * 1e9), 5.0,
+                                        lambda s: probe.drive(rates[0], s, camera=False))
+
+        before = pause()
+        for _ in range(cfg.rounds):
             for rate in rates:
-                first, last = probe.drive(rate, phase_s)
-                phases.append((rate, first, last))
+                first, last = probe.drive(rate, cfg.phase_s)
+                after = pause()
+                phases.append((rate, first, last, before, after))
+                before = after
                 check()
-        time.sleep(1.0)  # the last frames' answers
-        diagnostics = dict(probe.diagnostics)
+        probe.drive(rates[0], 1.5, camera=False)  # the last frames' way to /cmd_vel
+        final = probe.latest_segmentation()
     finally:
         probe.close()
         watching.set()
         watcher.join()
         stack.stop()
     results = []
-    for rate, first, last in phases:
-        last_usable = last - int(0.5e9)  # frames at the very end may not have had time to reach /cmd_vel
-        results.append({"rate_hz": rate, **phase_figures(probe.frames, probe.groups, probe.costmaps,
-                                                           probe.commands, first, last_usable)})
+    for rate, first, last, before, after in phases:
+        figures = phase_figures(probe.frames, probe.groups, probe.costmaps, probe.commands, first, last)
+        results.append({"rate_hz": rate, **figures, **loss_figures(figures["frames"], before, after)})
     by_rate = {str(rate): _merge([r for r in results if r["rate_hz"] == rate]) for rate in rates}
-    seg = diagnostics.get("ganav/segmentation_node", {})
-    return {"robot": robot, "camera": "jpeg" if jpeg else "rgb8", "image_bytes": len(templates["image"]),
-            "rates_hz": rates, "phase_s": phase_s, "rounds": rounds, "domain": domain,
-            "node_params": node_params, "phases": results, "by_rate": by_rate,
-            "segmentation_node": {k: seg.get(k) for k in ("received", "processed", "dropped", "lost", "rate_hz",
-                                                           "inference_median_ms", "inference_p95_ms") if k in seg}
-            or seg}
+    return {"robot": cfg.robot, "camera": camera_name, "encoding": camera.encoding, "width": camera.width,
+            "height": camera.height, "image_bytes": len(templates["image"]),
+            "profile": "with" if profile_file else "without", "profiles_file": profile_file,
+            "publication_mode": os.environ.get("RMW_FASTRTPS_PUBLICATION_MODE", ""),
+            "command_type": probe.command_type, "rates_hz": rates, "phase_s": cfg.phase_s, "rounds": cfg.rounds,
+            "domain": os.environ.get("ROS_DOMAIN_ID"), "node_params": seg_params, "phases": results,
+            "by_rate": by_rate, "segmentation_node": final, "planner_state": probe.planner_state,
+            "load_average": load}
 
 
-def _merge(phases: list[dict]) -> dict:
-    """Phases of one rate together: counts summed, medians and p95 as the frame-weighted mean of the phases."""
-    frames = sum(p["frames"] for p in phases)
-    answered = sum(p["answered"] for p in phases)
-    out = {"frames": frames, "answered": answered,
-           "dropped_pct": 100.0 * (1 - answered / frames) if frames else None}
-    for key in ("camera_to_cmd_vel", "camera_to_groups", "groups_to_costmap", "costmap_to_cmd_vel"):
-        out[key] = {}
-        for stat in ("median_ms", "p95_ms"):
-            values = [(p[key][stat], p["answered"]) for p in phases if p[key][stat] is not None]
-            weight = sum(w for _, w in values)
-            out[key][stat] = sum(v * w for v, w in values) / weight if weight else None
-    return out
+def configuration_env(profile: str, base: dict[str, str] | None = None) -> dict[str, str]:
+    """The environment of one run: the shipped profile, or no profile file at all (an empty
+    variable would make Fast DDS report an unreadable file)."""
+    env = dict(os.environ if base is None else base)
+    if profile == "with":
+        env[PROFILE_VARIABLE] = str(large_frames_profile())
+    else:
+        env.pop(PROFILE_VARIABLE, None)
+    return env
+
+
+def run_configuration(camera_name: str, profile: str, cfg: StackBenchConfig, domain: int) -> dict:
+    """`measure_stack` in a process of its own, its environment with or without the profile."""
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "stack.json"
+        cmd = [sys.executable, "-m", "ganav_ros.latency_bench", "--one", camera_name, "--domain", str(domain),
+               "--json", str(out), "--config", json.dumps(asdict(cfg))]
+        try:
+            done = subprocess.run(cmd, env=configuration_env(profile), capture_output=True, text=True,
+                                  timeout=cfg.expected_s())
+        except subprocess.TimeoutExpired as exc:
+            raise GanavError(f"latency bench: {camera_name} {profile} profile: no result within "
+                             f"{cfg.expected_s():.0f} s") from exc
+        if done.returncode != 0 or not out.is_file():
+            lines = (done.stderr or done.stdout).strip().splitlines()
+            raise GanavError(f"latency bench: {camera_name} {profile} profile: "
+                             f"{lines[-1][:300] if lines else 'exited with ' + str(done.returncode)}")
+        return json.loads(out.read_text())
 
 
 def measure_replay(bag: Path) -> dict:
@@ -296,24 +506,68 @@ def _fmt(value, digits: int = 0) -> str:
     return "-" if value is None or (isinstance(value, float) and not math.isfinite(value)) else f"{value:.{digits}f}"
 
 
+def side_by_side(stacks: list[dict]) -> list[tuple[str, str, dict, dict]]:
+    """(camera label, rate, with-profile figures, without-profile figures) rows; {} where not measured."""
+    rows: dict[tuple[str, str], dict[str, dict]] = {}
+    for s in stacks:
+        label = Camera(s["encoding"], s["width"], s["height"]).label
+        for rate, figures in s["by_rate"].items():
+            rows.setdefault((label, rate), {})[s["profile"]] = figures
+    return [(label, rate, got.get("with", {}), got.get("without", {})) for (label, rate), got in rows.items()]
+
+
+def _cells(r: dict) -> list[str]:
+    if not r:
+        return ["-"] * 4
+    return [_fmt(r.get("lost_pct"), 1), _fmt(r.get("unanswered_pct"), 1),
+            _fmt(r["camera_to_cmd_vel"]["median_ms"]), _fmt(r["camera_to_cmd_vel"]["p95_ms"])]
+
+
 def print_report(result: dict) -> None:
-    for stack in result.get("stacks", []):
-        print(f"Stack latency over DDS ({stack['robot']}, {stack['camera']} camera of {stack['image_bytes']} bytes; "
-              f"segmentation {stack['node_params']}), camera stamp to "
-              f"/cmd_vel; {stack['rounds']} interleaved rounds of {stack['phase_s']:g} s per rate")
-        print(f"{'input':>7}{'frames':>8}{'answered':>10}{'dropped %':>11}{'median ms':>11}{'p95 ms':>8}"
-              f"{'seg ms':>8}{'costmap ms':>12}{'planner ms':>12}")
-        for rate, r in stack["by_rate"].items():
-            print(f"{float(rate):>5g}Hz{r['frames']:>8}{r['answered']:>10}{_fmt(r['dropped_pct'], 1):>11}"
-                  f"{_fmt(r['camera_to_cmd_vel']['median_ms']):>11}{_fmt(r['camera_to_cmd_vel']['p95_ms']):>8}"
-                  f"{_fmt(r['camera_to_groups']['median_ms']):>8}{_fmt(r['groups_to_costmap']['median_ms']):>12}"
-                  f"{_fmt(r['costmap_to_cmd_vel']['median_ms']):>12}")
-        print(f"segmentation_node diagnostics at the end: {stack['segmentation_node']}")
+    stacks = result.get("stacks", [])
+    if stacks:
+        s = stacks[0]
+        print(f"Stack over DDS ({s['robot']}, segmentation {s['node_params']}); camera stamp to /cmd_vel; "
+              f"{s['rounds']} interleaved rounds of {s['phase_s']:g} s per rate; load average at the start "
+              f"{' / '.join(f'{x:.1f}' for x in result.get('load_average', []))}")
+        print(f"{'':>24}{'with the profile':^32}{'without a profile':^32}")
+        print(f"{'camera':>17}{'rate':>7}" + f"{'lost %':>8}{'unans %':>8}{'median':>8}{'p95':>8}" * 2)
+        for label, rate, with_, without in side_by_side(stacks):
+            print(f"{label:>17}{float(rate):>5g}Hz" + "".join(f"{c:>8}" for c in _cells(with_) + _cells(without)))
+        for s in stacks:
+            print(f"segmentation_node after {s['camera']} ({s['profile']} profile): {s['segmentation_node']}")
     replay = result.get("replay")
     if replay:
         print(f"Bag replay --max into a recorder: {replay['messages']} messages of {replay['bag_duration_s']:.1f} s "
               f"in {replay['wall_s']:.2f} s = {replay['x_real_time']:.1f}x real time, "
               f"{replay['messages_per_s']:.0f} msg/s, {replay['mb_per_s']:.1f} MB/s")
+
+
+def _config(args) -> StackBenchConfig:
+    from ganav_core.inference import FAST_INPUT_SIZE
+
+    params = {"checkpoint": args.checkpoint, "backend": args.backend, "device": args.device,
+              "threads": args.threads, "input_size": list(FAST_INPUT_SIZE)}
+    return StackBenchConfig(robot=args.robot, rates_hz=tuple(args.rates), phase_s=args.phase, rounds=args.rounds,
+                            warmup_s=args.warmup, segmentation=params)
+
+
+def _one(camera_name: str, config_json: str, json_path: str | None) -> int:
+    """A child run: one stack in this process's environment (the parent set the profile, or none)."""
+    try:
+        values = json.loads(config_json)
+        cfg = StackBenchConfig(**{**values, "rates_hz": tuple(values["rates_hz"])})
+    except (ValueError, TypeError, KeyError) as exc:
+        print(f"latency_bench: error: bad --config: {exc}", file=sys.stderr)
+        return 2
+    try:
+        result = measure_stack(camera_name, cfg)
+    except GanavError as exc:
+        print(f"latency_bench: error: {exc}", file=sys.stderr)
+        return 2
+    if json_path:
+        Path(json_path).write_text(json.dumps(result, indent=1))
+    return 0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -327,26 +581,31 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--backend", default="onnxruntime", choices=["onnxruntime", "torch"])
     p.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
     p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--images", nargs="+", choices=["rgb8", "jpeg"], default=["rgb8", "jpeg"],
-                   help="camera transports, one stack run each (default rgb8 jpeg)")
+    p.add_argument("--cameras", nargs="+", choices=list(CAMERAS), default=list(CAMERAS),
+                   help="camera configurations, one stack run each per profile (default: all)")
+    p.add_argument("--profiles", nargs="+", choices=PROFILES, default=list(PROFILES),
+                   help="with params/dds/fastdds_large_frames.xml, without any profile, or both (default)")
     p.add_argument("--bag", default=str(params_dir().parent / "bags" / "sample_trail"),
                    help="bag for the replay figure ('' to skip)")
     p.add_argument("--no-stack", action="store_true", help="only the replay figure")
-    p.add_argument("--domain", type=int, default=None, help="ROS_DOMAIN_ID (default: one from the process id)")
+    p.add_argument("--domain", type=int, default=None,
+                   help=f"ROS_DOMAIN_ID (default: the one set, else {DEMO_DOMAIN_ID})")
     p.add_argument("--json", default=None)
+    p.add_argument("--one", choices=list(CAMERAS), default=None, help=argparse.SUPPRESS)  # a child run
+    p.add_argument("--config", default="{}", help=argparse.SUPPRESS)
     args = p.parse_args(argv)
-    localhost_dds(args.domain if args.domain is not None else 101 + os.getpid() % 100)
-    result: dict = {}
+    # Localhost discovery always; the domain given, else the one set, else the demo's.
+    domain = int(pin_to_localhost(args.domain, default_profile=False).domain_id)
+    if args.one:
+        return _one(args.one, args.config, args.json)
+    result: dict = {"load_average": list(os.getloadavg()), "command": " ".join(["python -m ganav_ros.latency_bench",
+                                                                                *(argv or sys.argv[1:])])}
     try:
         if not args.no_stack:
-            if min(args.rates) <= 0 or args.phase <= 0 or args.rounds < 1:
-                raise GanavError("--rates and --phase must be positive, --rounds at least 1")
-            from ganav_core.inference import FAST_INPUT_SIZE
-
-            params = {"checkpoint": args.checkpoint, "backend": args.backend, "device": args.device,
-                      "threads": args.threads, "input_size": list(FAST_INPUT_SIZE)}
-            result["stacks"] = [measure_stack(args.robot, args.rates, args.phase, args.rounds, args.warmup, params,
-                                              jpeg=kind == "jpeg") for kind in args.images]
+            cfg = _config(args)
+            cfg.check()
+            result["stacks"] = [run_configuration(camera, profile, cfg, domain)
+                                for camera in args.cameras for profile in args.profiles]
         if args.bag:
             bag = Path(args.bag)
             if not (bag / "metadata.yaml").is_file():

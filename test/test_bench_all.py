@@ -8,7 +8,7 @@ from ganav_core.checkpoint import save_checkpoint
 from ganav_core.cli import main
 from ganav_core.groups.grouping import load_grouping
 from ganav_core.model import build_model
-from ganav_ros.latency_bench import _merge, _restamp, _stamp_of, phase_figures
+from ganav_ros.latency_bench import _merge, _restamp, _stamp_of, configuration_env, loss_figures, phase_figures
 
 MS = 1_000_000  # ns
 
@@ -20,7 +20,7 @@ def test_latency_chain_by_hand():
     commands = [90 * MS, 150 * MS, 310 * MS, 400 * MS]
     f = phase_figures(frames, groups, costmaps, commands, 0, 200 * MS)
     # frame 0: mask 60 -> costmap 80 -> command 90; frame 200: mask 270 -> costmap 300 -> command 310
-    assert f["frames"] == 3 and f["answered"] == 2 and f["dropped_pct"] == pytest.approx(100 / 3)
+    assert f["frames"] == 3 and f["answered"] == 2 and f["unanswered_pct"] == pytest.approx(100 / 3)
     assert f["camera_to_cmd_vel"]["median_ms"] == pytest.approx(100.0)
     assert f["camera_to_groups"]["median_ms"] == pytest.approx(65.0)
     assert f["groups_to_costmap"]["median_ms"] == pytest.approx(25.0)
@@ -28,8 +28,47 @@ def test_latency_chain_by_hand():
     late = phase_figures(frames, groups, costmaps[:2], commands, 0, 200 * MS)  # no costmap after frame 200's mask
     assert late["camera_to_cmd_vel"]["median_ms"] == pytest.approx(90.0)
     merged = _merge([f, late])
-    assert merged["frames"] == 6 and merged["dropped_pct"] == pytest.approx(100 / 3)
+    assert merged["frames"] == 6 and merged["unanswered_pct"] == pytest.approx(100 / 3)
     assert merged["camera_to_cmd_vel"]["median_ms"] == pytest.approx(95.0)
+
+
+def test_lost_frames_from_the_node_counters_by_hand():
+    # 30 frames published in a phase; the node's counters grew by 27 received (so 3 never arrived).
+    before = {"received": 100, "processed": 90, "dropped": 10, "lost": 5}
+    after = {"received": 127, "processed": 110, "dropped": 17, "lost": 8}
+    f = loss_figures(30, before, after)
+    assert f["lost"] == 3 and f["lost_pct"] == pytest.approx(10.0)
+    assert f["node_counters"] == {"received": 27, "processed": 20, "dropped": 7, "lost": 3}
+    phase = {"frames": 30, "answered": 20, "camera_to_cmd_vel": {"median_ms": 100.0, "p95_ms": 150.0},
+             **{k: {"median_ms": None, "p95_ms": None}
+                for k in ("camera_to_groups", "groups_to_costmap", "costmap_to_cmd_vel")}}
+    other = {**phase, "frames": 10, "answered": 10, **loss_figures(10, after, {**after, "received": 137})}
+    merged = _merge([{**phase, **f}, other])
+    assert merged["lost"] == 3 and merged["lost_pct"] == pytest.approx(100 * 3 / 40)
+    assert merged["unanswered_pct"] == pytest.approx(25.0) and merged["node_counters"]["received"] == 37
+
+
+def test_each_configuration_has_the_profile_or_none_at_all():
+    from ganav_ros.dds import large_frames_profile
+
+    base = {"FASTRTPS_DEFAULT_PROFILES_FILE": "/elsewhere.xml", "ROS_DOMAIN_ID": "150"}
+    assert configuration_env("with", base)["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(large_frames_profile())
+    without = configuration_env("without", base)
+    assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in without and without["ROS_DOMAIN_ID"] == "150"
+
+
+def test_report_puts_the_two_profiles_side_by_side():
+    from ganav_core.bench.all_report import _stack_section
+
+    def run(profile, lost):
+        figures = {"frames": 100, "answered": 90, "unanswered_pct": 10.0, "lost": lost, "lost_pct": float(lost),
+                   "camera_to_cmd_vel": {"median_ms": 250.0, "p95_ms": 300.0}}
+        return {"robot": "jackal", "encoding": "rgb8", "width": 640, "height": 480, "image_bytes": 921660,
+                "profile": profile, "rounds": 2, "phase_s": 8.0, "by_rate": {"10.0": figures},
+                "node_params": {"backend": "onnxruntime", "device": "cpu", "threads": 2, "input_size": [240, 320]}}
+
+    text = "\n".join(_stack_section({"stack": {"stacks": [run("with", 0), run("without", 85)]}}))
+    assert "| rgb8 640 x 480 (922 kB) | 10 Hz | 0.0 | 10.0 | 250 | 300 | 85.0 | 10.0 | 250 | 300 |" in text, text
 
 
 def test_restamped_bytes_deserialise_with_the_new_stamp():

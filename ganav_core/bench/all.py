@@ -3,8 +3,9 @@
 Parts (each the benchmark of its own name where one exists, called with its own arguments and its
 JSON read back, so `ganav bench NAME` and this report agree): the model table (parameters, GMACs,
 img/s per variant and backend at 300 x 375 and at the 2-core 240 x 320, peak memory), the Segmenter
-at the node's default 480 x 640 and at 240 x 320, the stack latency camera stamp -> /cmd_vel over
-DDS at 10 and 30 Hz (a subprocess: the core stays ROS-free), costmap and planner update times,
+at the node's default 480 x 640 and at 240 x 320, the stack over DDS at 10 and 30 Hz (frames lost and
+unanswered, camera stamp -> /cmd_vel latency; each camera with the shipped Fast DDS profile and
+without it; a subprocess: the core stays ROS-free), costmap and planner update times,
 synthetic sensor times and bag replay speed. With CUDA, torch fp16 GPU figures and a GPU stack
 latency are added.
 Writes DIR/benchmarks.md, DIR/all.json and each part's JSON in DIR/parts/.
@@ -118,13 +119,14 @@ def stack_part(checkpoint: str, quick: bool, parts_dir: Path, device: str = "cpu
     if device == "cuda":
         cmd += ["--backend", "torch", "--bag", ""]
     if quick:
-        cmd += ["--phase", "1.5", "--rounds", "1", "--warmup", "0.5", "--images", "jpeg"]
+        cmd += ["--phase", "1.5", "--rounds", "1", "--warmup", "0.5", "--cameras", "jpeg", "--profiles", "with"]
+    limit = 600 if quick else 1800  # six stack runs: three cameras, with and without the profile
     try:
-        done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=limit)
     except FileNotFoundError as exc:
         raise GanavError(f"stack latency: cannot start {sys.executable}: {exc}") from exc
     except subprocess.TimeoutExpired as exc:
-        raise GanavError("stack latency: did not finish within 600 s") from exc
+        raise GanavError(f"stack latency: did not finish within {limit} s") from exc
     if done.returncode != 0 or not path.is_file():
         lines = (done.stderr or done.stdout).strip().splitlines()
         raise GanavError(f"stack latency: {lines[-1][:300] if lines else 'exited with ' + str(done.returncode)}")

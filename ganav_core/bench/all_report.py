@@ -110,6 +110,23 @@ def _segmentation_section(results: dict) -> list[str]:
     return lines
 
 
+def _stack_rows(stacks: list[dict]) -> list[tuple[str, str, dict, dict]]:
+    """(camera, rate, figures with the profile, figures without) per camera and rate; {} where not run."""
+    rows: dict[tuple[str, str], dict[str, dict]] = {}
+    for s in stacks:
+        camera = f"{s['encoding']} {s['width']} x {s['height']} ({s['image_bytes'] / 1e3:.0f} kB)"
+        for rate, figures in s["by_rate"].items():
+            rows.setdefault((camera, rate), {})[s["profile"]] = figures
+    return [(camera, rate, got.get("with", {}), got.get("without", {})) for (camera, rate), got in rows.items()]
+
+
+def _stack_cells(r: dict) -> list[str]:
+    if not r:
+        return ["-"] * 4
+    latency = r["camera_to_cmd_vel"]
+    return [_f(r.get("lost_pct")), _f(r.get("unanswered_pct")), _f(latency["median_ms"], 0), _f(latency["p95_ms"], 0)]
+
+
 def _stack_section(results: dict, key: str = "stack", title: str = "Stack latency over DDS") -> list[str]:
     part = results.get(key)
     lines = [f"## {title}", ""]
@@ -121,32 +138,32 @@ def _stack_section(results: dict, key: str = "stack", title: str = "Stack latenc
         return lines + ["not measured", ""]
     s = stacks[0]
     p = s["node_params"]
+    load = part.get("load_average")
+    cameras = list(dict.fromkeys(("raw rgb8" if c["encoding"] == "rgb8" else "JPEG quality 90")
+                                 + f" at {c['width']} x {c['height']}" for c in stacks))
+    rounds = f"{s['rounds']} round{'s' if s['rounds'] != 1 else ''}"
     lines += [f"segmentation_node, costmap_node and planner_node as processes on localhost DDS ({s['robot']}, "
               f"segmentation {p['backend']} on {p['device']}, {p['threads']} threads, input "
-              f"{p['input_size'][0]} x {p['input_size'][1]}); a probe publishes 640 x 480 camera frames (raw rgb8, "
-              "then JPEG quality 90 in a second stack run) with CameraInfo, a 16-beam LiDAR scan at 10 Hz and "
-              f"odometry at 50 Hz, stamped as they go out; input rates interleaved, {s['rounds']} rounds of "
-              f"{s['phase_s']:g} s per rate. Latency = the first /cmd_vel after the first costmap that followed "
-              "the frame's group mask, minus the frame's stamp (so it includes the costmap's 5 Hz publishing and "
-              "the planner's 10 Hz control tick). Dropped = frames the segmentation node never answered.", ""]
-    header = ["camera", "input", "frames", "answered", "dropped %", "median ms", "p95 ms", "camera->groups ms",
-              "groups->costmap ms", "costmap->cmd_vel ms"]
-    rows = []
-    for s in stacks:
-        for rate, r in s["by_rate"].items():
-            rows.append([f"{s['camera']} ({s['image_bytes'] / 1e3:.0f} kB)", f"{float(rate):g} Hz", r["frames"],
-                         r["answered"], _f(r["dropped_pct"]), _f(r["camera_to_cmd_vel"]["median_ms"], 0),
-                         _f(r["camera_to_cmd_vel"]["p95_ms"], 0), _f(r["camera_to_groups"]["median_ms"], 0),
-                         _f(r["groups_to_costmap"]["median_ms"], 0), _f(r["costmap_to_cmd_vel"]["median_ms"], 0)])
-    lines += _table(header, rows) + [""]
-    for s in stacks:
-        diag = s.get("segmentation_node") or {}
-        if diag:
-            lines.append(f"- segmentation_node's counters after the {s['camera']} run: "
-                         + ", ".join(f"{k} {v}" for k, v in diag.items()))
-    lines += ["", "`lost` counts gaps in the publisher's sequence numbers: frames DDS never delivered to the node "
-              "(best-effort sensor QoS), `dropped` frames the node replaced by a newer one before segmenting them."]
-    return lines + [""]
+              f"{p['input_size'][0]} x {p['input_size'][1]}); a probe publishes camera frames ({', '.join(cameras)}; "
+              "the synthetic camera rendered at each size) with CameraInfo, a 16-beam LiDAR scan at 10 Hz, odometry "
+              f"at 50 Hz and the goal, stamped as they go out; input rates interleaved, {rounds} of "
+              f"{s['phase_s']:g} s per rate. Each camera runs with every process (nodes and probe) started with "
+              "`FASTRTPS_DEFAULT_PROFILES_FILE` set to params/dds/fastdds_large_frames.xml (\"profile\"), and "
+              "with no profile at all (Fast DDS's 512 kB shared-memory segments)."
+              + (f" Load average at the start {load[0]:.1f} / {load[1]:.1f} / {load[2]:.1f}." if load else ""), "",
+              "- lost: frames that never reached segmentation_node, as a % of the frames published (its "
+              "/diagnostics `received` counter against the frames sent; the frames its `lost` counter, gaps in "
+              "the publication sequence numbers, counts);",
+              "- unanswered: frames without a /ganav/groups answer (lost ones and those the node replaced by a newer "
+              "frame before segmenting them: it keeps only the newest);",
+              "- latency: the first /cmd_vel after the first costmap that followed the frame's group mask, minus "
+              "the frame's stamp (it includes the costmap's 5 Hz publishing and the planner's 10 Hz control "
+              "tick).", ""]
+    figures = ("lost %", "unanswered %", "median ms", "p95 ms")
+    header = ["camera", "rate", *(f"profile: {f}" for f in figures), *(f"no profile: {f}" for f in figures)]
+    rows = [[camera, f"{float(rate):g} Hz", *_stack_cells(with_), *_stack_cells(without)]
+            for camera, rate, with_, without in _stack_rows(stacks)]
+    return lines + _table(header, rows) + [""]
 
 
 def _costmap_planner_section(results: dict) -> list[str]:
