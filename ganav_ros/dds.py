@@ -70,18 +70,19 @@ def _settings(env: Mapping[str, str], chosen: tuple[str, ...]) -> DdsSettings:
                        profiles_file=env.get("FASTRTPS_DEFAULT_PROFILES_FILE", ""), chosen=chosen)
 
 
-def user_environment(env: Mapping[str, str], default_profile: bool = False) -> tuple[dict[str, str], DdsSettings]:
+def user_environment(env: Mapping[str, str], default_profile: bool = False,
+                     profile_file: str | Path | None = None) -> tuple[dict[str, str], DdsSettings]:
     """What a node or a user-facing tool adds to `env`: LOCALHOST where the range is unset, and with
     `default_profile` the shipped large-frames profile where no profile file is set and discovery
     stays on this host. Nothing the user set is changed. Returns (variables to set, the settings
-    the process then runs with)."""
+    the process then runs with). `profile_file`: where the shipped profile is (default: this install's)."""
     add: dict[str, str] = {}
     if not env.get("ROS_AUTOMATIC_DISCOVERY_RANGE"):
         add["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     local = (env.get("ROS_AUTOMATIC_DISCOVERY_RANGE") or "LOCALHOST").upper() == "LOCALHOST"
     # The shipped profile's UDP is bound to loopback: it would cut a SUBNET set-up off its other computers.
     if default_profile and local and not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
-        add["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(large_frames_profile())
+        add["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(profile_file or large_frames_profile())
     merged = {**env, **add}
     return add, _settings(merged, tuple(add))
 

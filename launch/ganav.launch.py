@@ -16,9 +16,10 @@ Arguments:
   params_file   extra parameter files for every node, COMMA-separated (a path may hold spaces but no
                 comma), applied in the order given after the shipped ones; a later file wins
 A bad argument (unknown robot or scenario, missing file) stops the launch with one line naming it.
-DDS is the environment's: export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST to keep it on the host,
-and FASTRTPS_DEFAULT_PROFILES_FILE=<share>/params/dds/fastdds_large_frames.xml for large frames
-over shared memory (what `ganav-ros launch` picks where unset).
+DDS is the environment's, as for `ganav-ros launch`: nothing set is changed; where discovery stays
+on this computer (ROS_AUTOMATIC_DISCOVERY_RANGE unset or LOCALHOST) and no profile is set, the nodes
+get FASTRTPS_DEFAULT_PROFILES_FILE=<share>/params/dds/fastdds_large_frames.xml (large frames over
+shared memory; give it to the camera driver too: docs/robot.md).
 """
 import os
 
@@ -28,6 +29,7 @@ from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
+from ganav_ros.dds import user_environment
 from ganav_ros.stack import LAUNCH_ARGUMENTS, nodes_from_launch_arguments
 
 
@@ -35,10 +37,12 @@ def _nodes(context):
     values = {name: LaunchConfiguration(name).perform(context) for name, _, _ in LAUNCH_ARGUMENTS}
     # The nodes read robot files from the same folder the arguments were checked against.
     params = os.environ.get("GANAV_PARAMS") or os.path.join(get_package_share_directory("ganav_ros"), "params")
+    dds, _ = user_environment(os.environ, default_profile=True,
+                              profile_file=os.path.join(params, "dds", "fastdds_large_frames.xml"))
     return [Node(package="ganav_ros", executable=node.executable, name=node.name,
                  namespace=node.namespace or None, output="screen",
                  parameters=[*(str(path) for path in node.params_files), dict(node.params)],
-                 additional_env={"GANAV_PARAMS": params})
+                 additional_env={"GANAV_PARAMS": params, **dds})
             for node in nodes_from_launch_arguments(values, params_dir=params)]
 
 

@@ -8,7 +8,8 @@ from ganav_core.checkpoint import save_checkpoint
 from ganav_core.cli import main
 from ganav_core.groups.grouping import load_grouping
 from ganav_core.model import build_model
-from ganav_ros.latency_bench import _merge, _restamp, _stamp_of, configuration_env, loss_figures, phase_figures
+from ganav_core.bench.latency_figures import loss_figures, merge_phases, phase_figures
+from ganav_ros.latency_bench import _restamp, _stamp_of, configuration_env
 
 MS = 1_000_000  # ns
 
@@ -27,7 +28,7 @@ def test_latency_chain_by_hand():
     assert f["costmap_to_cmd_vel"]["median_ms"] == pytest.approx(10.0)
     late = phase_figures(frames, groups, costmaps[:2], commands, 0, 200 * MS)  # no costmap after frame 200's mask
     assert late["camera_to_cmd_vel"]["median_ms"] == pytest.approx(90.0)
-    merged = _merge([f, late])
+    merged = merge_phases([f, late])
     assert merged["frames"] == 6 and merged["unanswered_pct"] == pytest.approx(100 / 3)
     assert merged["camera_to_cmd_vel"]["median_ms"] == pytest.approx(95.0)
 
@@ -43,7 +44,7 @@ def test_lost_frames_from_the_node_counters_by_hand():
              **{k: {"median_ms": None, "p95_ms": None}
                 for k in ("camera_to_groups", "groups_to_costmap", "costmap_to_cmd_vel")}}
     other = {**phase, "frames": 10, "answered": 10, **loss_figures(10, after, {**after, "received": 137})}
-    merged = _merge([{**phase, **f}, other])
+    merged = merge_phases([{**phase, **f}, other])
     assert merged["lost"] == 3 and merged["lost_pct"] == pytest.approx(100 * 3 / 40)
     assert merged["unanswered_pct"] == pytest.approx(25.0) and merged["node_counters"]["received"] == 37
 

@@ -21,7 +21,6 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 PROFILE = Path(__file__).resolve().parent.parent / "params" / "dds" / "fastdds_large_frames.xml"
 NS = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}

@@ -189,6 +189,22 @@ def test_launch_file_starts_the_same_nodes_as_ganav_ros_launch(arguments, cli_ar
     assert [from_launch_node(n, scripts) for n in launched] == cli_nodes(capsys, monkeypatch, share, cli_args)
 
 
+def test_launch_file_gives_the_nodes_the_shipped_profile_only_where_dds_is_unset_and_local(tmp_path, monkeypatch):
+    share = install_share(monkeypatch, tmp_path / "install")
+    profile = share / "params" / "dds" / "fastdds_large_frames.xml"
+    assert profile.is_file()
+    monkeypatch.delenv("FASTRTPS_DEFAULT_PROFILES_FILE", raising=False)
+    monkeypatch.delenv("ROS_AUTOMATIC_DISCOVERY_RANGE", raising=False)
+    for node in run_launch_file(monkeypatch, share, {}):
+        assert node["additional_env"] == {"GANAV_PARAMS": str(share / "params"), "ROS_AUTOMATIC_DISCOVERY_RANGE":
+                                          "LOCALHOST", "FASTRTPS_DEFAULT_PROFILES_FILE": str(profile)}
+    # (A SUBNET range keeps Fast DDS's defaults: test_dds_environment checks that rule as a function.)
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", "/opt/robot/dds.xml")
+    for node in run_launch_file(monkeypatch, share, {}):
+        assert node["additional_env"] == {"GANAV_PARAMS": str(share / "params")}  # the user's own profile stays
+
+
 def test_launch_file_arguments_reach_each_node_under_its_own_parameter_name(tmp_path, monkeypatch):
     share = install_share(monkeypatch, tmp_path / "install")
     scripts = console_scripts(monkeypatch)

@@ -1,0 +1,74 @@
+"""The stack latency benchmark's figures from arrival times (pure numpy; `ganav_ros.latency_bench`
+measures them over DDS).
+
+All times are integer nanoseconds. A camera frame's latency is the first /cmd_vel after the first
+costmap that arrived after its group mask, minus the frame's stamp.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+COUNTERS = ("received", "processed", "dropped", "lost")  # segmentation_node's /diagnostics counters
+
+
+def _first_after(times: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """For each t, the first of the sorted `times` strictly after it (NaN when none)."""
+    i = np.searchsorted(times, t, side="right")
+    out = np.full(len(t), np.nan)
+    ok = i < len(times)
+    out[ok] = times[i[ok]]
+    return out
+
+
+def _stats(values_ns) -> dict:
+    ms = np.asarray(values_ns, float) / 1e6
+    if not ms.size:
+        return {"median_ms": None, "p95_ms": None}
+    return {"median_ms": float(np.median(ms)), "p95_ms": float(np.percentile(ms, 95))}
+
+
+def phase_figures(frames, groups, costmaps, commands, first: int, last: int) -> dict:
+    """Latency figures of the camera frames stamped in [first, last] (all times in ns)."""
+    frames = np.asarray([f for f in frames if first <= f <= last], np.int64)
+    answered = {}
+    for arrival, stamp in groups:
+        if first <= stamp <= last and stamp not in answered:
+            answered[stamp] = arrival
+    stamps = np.asarray(sorted(answered), np.int64)
+    g = np.asarray([answered[s] for s in stamps], float)
+    k = _first_after(np.asarray(sorted(a for a, _ in costmaps), float), g)
+    c = _first_after(np.asarray(sorted(commands), float), k)
+    done = np.isfinite(c)
+    published = int(frames.size)
+    return {"frames": published, "answered": int(stamps.size),
+            "unanswered_pct": 100.0 * (1 - stamps.size / published) if published else None,
+            "camera_to_cmd_vel": _stats(c[done] - stamps[done]), "camera_to_groups": _stats(g - stamps),
+            "groups_to_costmap": _stats((k - g)[np.isfinite(k)]), "costmap_to_cmd_vel": _stats((c - k)[done])}
+
+
+def loss_figures(published: int, before: dict[str, int], after: dict[str, int]) -> dict:
+    """Frames of one phase that never reached the node, from its counters before and after the phase."""
+    delta = {key: after[key] - before[key] for key in COUNTERS}
+    not_received = max(published - delta["received"], 0)
+    return {"lost": not_received, "lost_pct": 100.0 * not_received / published if published else None,
+            "node_counters": delta}
+
+
+def merge_phases(phases: list[dict]) -> dict:
+    """Phases of one rate together: counts summed, medians and p95 as the frame-weighted mean of the phases."""
+    frames = sum(p["frames"] for p in phases)
+    answered = sum(p["answered"] for p in phases)
+    out = {"frames": frames, "answered": answered,
+           "unanswered_pct": 100.0 * (1 - answered / frames) if frames else None}
+    if all("lost" in p for p in phases):
+        lost = sum(p["lost"] for p in phases)
+        out["lost"] = lost
+        out["lost_pct"] = 100.0 * lost / frames if frames else None
+        out["node_counters"] = {key: sum(p["node_counters"][key] for p in phases) for key in COUNTERS}
+    for key in ("camera_to_cmd_vel", "camera_to_groups", "groups_to_costmap", "costmap_to_cmd_vel"):
+        out[key] = {}
+        for stat in ("median_ms", "p95_ms"):
+            values = [(p[key][stat], p["answered"]) for p in phases if p[key][stat] is not None]
+            weight = sum(w for _, w in values)
+            out[key][stat] = sum(v * w for v, w in values) / weight if weight else None
+    return out
