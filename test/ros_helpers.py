@@ -76,6 +76,37 @@ class Peer:
         self.close()
 
 
+class OutputReader:
+    """A process's output lines, read in a background thread: a blocking readline on a node that went
+    quiet would hang the test, and an unread pipe would fill up and stall the node."""
+
+    def __init__(self, proc, ready_marker: str = "ready: ") -> None:
+        self.lines: list[str] = []  # as printed, newline included
+        self.ready = threading.Event()  # the ready line came, or the output ended
+        self._marker = ready_marker
+        self._thread = threading.Thread(target=self._read, args=(proc,), daemon=True)
+        self._thread.start()
+
+    def _read(self, proc) -> None:
+        for line in proc.stdout:
+            self.lines.append(line)
+            if self._marker in line:
+                self.ready.set()
+        self.ready.set()  # exited: nothing more will come
+
+    def matching(self, text: str) -> list[str]:
+        return [line for line in list(self.lines) if text in line]
+
+    def count(self, text: str) -> int:
+        return len(self.matching(text))
+
+    def join(self, timeout: float = 5.0) -> None:
+        self._thread.join(timeout=timeout)
+
+    def __str__(self) -> str:
+        return "".join(self.lines)
+
+
 def wait_for_line(proc, marker: str, timeout: float = 60.0) -> str:
     """Read the process's output until a line containing `marker`; fail with what it printed."""
     return lines_until(proc, marker, timeout)[-1]
@@ -95,15 +126,20 @@ def lines_until(proc, marker: str, timeout: float = 60.0) -> list[str]:
     raise AssertionError(f"no line with {marker!r}:\n" + "".join(lines))
 
 
-def stop_process(proc) -> str:
-    """SIGINT, then kill after 10 s; returns the rest of its output."""
+def interrupt(proc, grace: float = 10.0) -> None:
+    """SIGINT (as Ctrl-C), then kill after `grace` seconds."""
     if proc.poll() is None:
         proc.send_signal(signal.SIGINT)
         try:
-            proc.wait(timeout=10)
+            proc.wait(timeout=grace)
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+def stop_process(proc) -> str:
+    """SIGINT, then kill after 10 s; returns the rest of its output."""
+    interrupt(proc)
     return proc.stdout.read() if proc.stdout else ""
 
 

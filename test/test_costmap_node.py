@@ -3,7 +3,6 @@ ground-truth group masks (the segmentation leg joins when its checkpoint ships),
 bad parameters, the clock and uncalibrated-camera reports. The node runs as a subprocess and is
 stopped at the end of each test; each test has its own ROS domain."""
 import math
-import threading
 import time
 from pathlib import Path
 
@@ -13,7 +12,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import Peer, node_process, stop_process, wait_for, wait_for_line  # noqa: E402
+from ros_helpers import OutputReader, Peer, node_process, stop_process, wait_for, wait_for_line  # noqa: E402
 
 from ganav_core.bags import messages as m  # noqa: E402
 from ganav_core.bags.io import BagWriter, read_messages  # noqa: E402
@@ -264,29 +263,6 @@ def test_bad_input_is_counted_never_crashes_and_a_jump_clears_the_map():
         assert int(values()["odom_jumps"]) == 1 and int(values()["non_finite_points"]) == 0
 
 
-class _Output:
-    """A node's output lines, read in a background thread (a blocking readline on a node that went
-    quiet would hang the test)."""
-
-    def __init__(self, proc) -> None:
-        self.lines: list[str] = []
-        self._thread = threading.Thread(target=self._read, args=(proc,), daemon=True)
-        self._thread.start()
-
-    def _read(self, proc) -> None:
-        for line in proc.stdout:
-            self.lines.append(line)
-
-    def count(self, text: str) -> int:
-        return sum(text in line for line in list(self.lines))
-
-    def matching(self, text: str) -> list[str]:
-        return [line for line in list(self.lines) if text in line]
-
-    def __str__(self) -> str:
-        return "".join(self.lines)
-
-
 def test_bad_parameters_stop_the_node_with_one_line():
     domain = DOMAINS["bad_parameters"]
     with node_process("ganav_ros.costmap_node", {"costmap.projection": "sphere"}, domain) as proc:
@@ -299,7 +275,7 @@ def test_bad_parameters_stop_the_node_with_one_line():
     assert proc.returncode == 2 and "unknown robot 'rover'" in out.strip().splitlines()[-1]
     # An unknown name (a typo, a shared file's key) is warned about with the closest known name; the node runs.
     with node_process("ganav_ros.costmap_node", {"publish_rat": 3.0, "costmap.resolutoin": 0.2}, domain) as proc:
-        output = _Output(proc)
+        output = OutputReader(proc)
         assert wait_for(lambda: output.count("ready:") == 1, 60), str(output)
         time.sleep(0.5)
         assert proc.poll() is None, str(output)
@@ -333,7 +309,7 @@ def test_a_scan_stamped_on_another_clock_is_dropped_counted_and_its_cause_report
     domain = DOMAINS["clock"]
     params = {"camera_info_topic": "", "diagnostics_rate": 5.0, "publish_rate": 20.0}
     with node_process("ganav_ros.costmap_node", params, domain) as proc, Peer(domain) as peer:
-        output = _Output(proc)
+        output = OutputReader(proc)
         assert wait_for(lambda: output.count("ready:") == 1, 60), str(output)
         values = _diagnostics_peer(peer)
         odom = peer.node.create_publisher(Odometry, "/odom", 50)
@@ -371,7 +347,7 @@ def test_an_uncalibrated_camera_info_is_reported_once_and_masks_wait_for_a_calib
     domain = DOMAINS["uncalibrated"]
     params = {"diagnostics_rate": 5.0, "publish_rate": 20.0}  # camera_info_topic left at camera/camera_info
     with node_process("ganav_ros.costmap_node", params, domain) as proc, Peer(domain) as peer:
-        output = _Output(proc)
+        output = OutputReader(proc)
         assert wait_for(lambda: output.count("ready:") == 1, 60), str(output)
         values = _diagnostics_peer(peer)
         odom = peer.node.create_publisher(Odometry, "/odom", 50)

@@ -8,16 +8,16 @@ import os
 import runpy
 import shlex
 import shutil
-import signal
 import subprocess
 import sys
-import threading
 import time
 import types
 from pathlib import Path
 
 import pytest
 import yaml
+
+from ros_helpers import OutputReader, interrupt
 
 ROOT = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = ROOT / "launch" / "ganav.launch.py"
@@ -279,30 +279,19 @@ class _Started:
     def __init__(self, label: str, cmd: list[str], env: dict[str, str]) -> None:
         self.label = label
         self.proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        self.lines: list[str] = []
-        self.ready = threading.Event()
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
+        self._output = OutputReader(self.proc)
+        self.ready = self._output.ready
 
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            self.lines.append(line.rstrip("\n"))
-            if "ready: " in line:
-                self.ready.set()
-        self.ready.set()  # exited: nothing more will come
+    @property
+    def lines(self) -> list[str]:
+        return [line.rstrip("\n") for line in list(self._output.lines)]
 
     def ready_line(self) -> str | None:
         return next((line for line in self.lines if "ready: " in line), None)
 
     def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        self._reader.join(timeout=5)
+        interrupt(self.proc)
+        self._output.join()
 
     def output(self) -> str:
         return f"{self.label} (exit {self.proc.poll()}):\n" + "\n".join(self.lines)

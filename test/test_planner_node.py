@@ -8,10 +8,8 @@ the end; their output is read as it comes.
 """
 import math
 import os
-import signal
 import subprocess
 import sys
-import threading
 import time
 
 import numpy as np
@@ -34,6 +32,7 @@ from std_msgs.msg import Empty  # noqa: E402
 from ganav_core.grid import CostGrid  # noqa: E402
 from ganav_ros.diagnostics import diagnostics_values  # noqa: E402
 from ganav_ros.nav_conversions import cost_grid_to_occupancy_grid, quaternion_from_yaw  # noqa: E402
+from ros_helpers import OutputReader, interrupt  # noqa: E402
 
 RES = 0.1
 FIELD_ORIGIN = -15.0  # a 30 m x 30 m field, cells of 0.1 m
@@ -183,19 +182,13 @@ class NodeProcess:
         for p in params:
             args += ["-p", p]
         self.proc = subprocess.Popen(args, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        self.lines: list[str] = []
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        for line in self.proc.stdout:
-            self.lines.append(line)
+        self._output = OutputReader(self.proc)
 
     def output(self) -> str:
-        return "".join(self.lines)
+        return str(self._output)
 
     def lines_with(self, text: str) -> list[str]:
-        return [line for line in list(self.lines) if text in line]
+        return self._output.matching(text)
 
     def saw(self, text: str) -> bool:
         return bool(self.lines_with(text))
@@ -206,14 +199,8 @@ class NodeProcess:
 
     def stop(self) -> str:
         """SIGINT (kill after 10 s); everything it printed."""
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                self.proc.kill()
-                self.proc.wait()
-        self._reader.join(timeout=5)
+        interrupt(self.proc)
+        self._output.join()
         return self.output()
 
 
