@@ -1,4 +1,4 @@
-"""Segmentation metrics in the mmseg convention (REFERENCE.md section 3).
+"""Segmentation metrics in the mmseg convention (mmsegmentation's IoU, mIoU, mAcc, aAcc).
 
 Ignore pixels are dropped; intersection, union, prediction and label counts are summed over the
 whole dataset before dividing. IoU_g = I/U, Acc_g = I/Label, aAcc = sum I / sum Label. A group

@@ -27,7 +27,7 @@ _POSITIVE = {"min": 1e-6}
 
 @dataclass(frozen=True)
 class RobotLimits:
-    """The `robot:` section: footprint and unicycle limits (REFERENCE.md section 5)."""
+    """The `robot:` section: footprint and unicycle limits (Clearpath's ROS 2 platform configuration)."""
 
     name: str
     footprint_half_x: float = field(metadata=_POSITIVE)

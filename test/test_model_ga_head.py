@@ -1,5 +1,5 @@
-"""GA head: shapes from REFERENCE.md section 2, relative-position attention against a by-definition
-implementation, any input size, the training-only diagonal branch, and the GA loss."""
+"""GA head: shapes from the GA-Nav paper and its reference code, relative-position attention against
+a by-definition implementation, any input size, the training-only diagonal branch, and the GA loss."""
 import math
 
 import pytest

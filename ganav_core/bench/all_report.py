@@ -8,8 +8,8 @@ from pathlib import Path
 
 from .machine import cpu_model, usable_cores
 
-# REFERENCE.md section 4: params (M), GFLOPs (mmcv MACs at 688 x 550), inference memory (MiB), img/s
-# on one RTX 2080.
+# The GA-Nav paper's complexity table (Guan et al., RA-L 2022): params (M), GFLOPs (mmcv MACs at
+# 688 x 550), inference memory (MiB), img/s on one RTX 2080.
 PAPER_MODEL = {"ganav-r8": (6.94, 18.69, 1415, 65.53), "ganav-r16": (6.57, 7.7, 1121, 76.20),
                "ganav-r32": (6.21, 4.54, 1131, 76.74), "segformer-b0": (3.72, 9.29, 1143, 73.49)}
 

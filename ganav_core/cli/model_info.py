@@ -6,7 +6,8 @@ import json
 from ..model import VARIANTS, build_model
 from ..model.complexity import count_complexity
 
-# REFERENCE.md section 4: params (M) and "GFLOPs" (mmcv multiply-adds) at 688 x 550 (W x H).
+# The GA-Nav paper's complexity table (Guan et al., RA-L 2022): params (M) and "GFLOPs" (mmcv
+# multiply-adds) at 688 x 550 (W x H).
 PAPER = {"ganav-r8": (6.94, 18.69), "ganav-r16": (6.57, 7.7), "ganav-r32": (6.21, 4.54),
          "segformer-b0": (3.72, 9.29)}
 PAPER_SIZE = (550, 688)

@@ -20,7 +20,7 @@ DEFAULT_GROUP_COSTS = {"background": UNKNOWN, "smooth": 0, "rough": 20, "bumpy":
 @dataclass(frozen=True)
 class TerrainCosts:
     """The robot file's `costmap:` section: what each group costs and which ground is too steep,
-    too high a step or too rough for this robot (REFERENCE.md section 5's recipe: each term is
+    too high a step or too rough for this robot (the common slope / step / roughness traversability recipe: each term is
     value / critical, clipped at 1; slope or step at their critical value are lethal)."""
 
     # group name -> cost 0..100, 100 lethal, -1 unknown

@@ -2,7 +2,8 @@
 
 Per cell the layer keeps the point count, mean and sum of squared deviations (merged scan by
 scan with Chan's formula, so accumulation is exact and stable), the minimum and maximum height.
-Terrain cost follows REFERENCE.md section 5. A least-squares plane through the mean heights of
+Terrain cost follows the common slope / step / roughness traversability recipe (TERP, GA-Nav's
+planner, uses the same terms). A least-squares plane through the mean heights of
 each cell's neighbourhood (moments by box filters; the next wider window where the cells lie on
 a line, as on one LiDAR ring) gives the slope and the roughness (std of the point-to-plane
 distance, the cells' own spread included). The step is the largest of (a) the rise of a cell's

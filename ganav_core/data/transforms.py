@@ -1,4 +1,4 @@
-"""Training and evaluation transforms (REFERENCE.md section 3, mmseg's pipeline), vectorised and seeded.
+"""Training and evaluation transforms (the GA-Nav paper's recipe, mmsegmentation's pipeline), vectorised and seeded.
 
 Training, in mmseg's order: random rescale (keep ratio, `ratio_range` of `image_scale_wh`), random
 crop re-drawn until no group covers `cat_max_ratio` of it (at most `crop_tries` draws), horizontal

@@ -1,4 +1,5 @@
-"""Terrain groups and the dataset class tables (REFERENCE.md section 1). Data only, no logic.
+"""Terrain groups and the dataset class tables (the GA-Nav paper's groups; the RUGD and RELLIS-3D
+datasets' own class lists). Data only, no logic.
 
 Group ids keep the reference code's order so checkpoints stay comparable.
 """

@@ -1,4 +1,5 @@
-"""The group-wise attention (GA) head of GA-Nav (REFERENCE.md section 2), NCHW throughout.
+"""The group-wise attention (GA) head of GA-Nav (Guan et al., RA-L 2022, and its public reference
+code), NCHW throughout.
 
 1. each stage: 1x1 conv C_i -> 384, BN, ReLU, bilinear resize to the bottleneck (1/8, 1/16 or 1/32);
 2. concat (4 x 384) -> 1x1 conv -> 384, BN, ReLU: the identity branch x;

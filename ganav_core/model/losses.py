@@ -13,7 +13,7 @@ from .segmentor import TrainOutput
 
 @dataclass(frozen=True)
 class LossConfig:
-    """Weights of REFERENCE.md section 2: main CE 1.0, each FCN aux head 0.4, GA loss 1.0."""
+    """The GA-Nav paper's loss weights: main CE 1.0, each FCN aux head 0.4, GA loss 1.0."""
 
     main_weight: float = field(default=1.0, metadata={"min": 0.0})
     aux_weight: float = field(default=0.4, metadata={"min": 0.0})

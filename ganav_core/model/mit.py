@@ -1,4 +1,4 @@
-"""Mix Transformer (MiT) encoder of SegFormer, the GA-Nav backbone (REFERENCE.md section 2).
+"""Mix Transformer (MiT) encoder of SegFormer, the GA-Nav backbone (Xie et al., SegFormer, NeurIPS 2021).
 
 Token layout (B, N, C) inside the stages, as the original: LayerNorm runs over channels, and the
 depthwise 3x3 conv of the Mix-FFN supplies position, so there is no positional embedding and any

@@ -1,6 +1,6 @@
 """Figures of a benchmark run: per scenario and planner, the paper's table layout, JSON and PNGs.
 
-Aggregation (REFERENCE.md section 4): success rate = trials that reached the goal without a
+Aggregation (as the GA-Nav paper's navigation table): success rate = trials that reached the goal without a
 collision or entering water, over all trials; roughness and selection = mean over the trials
 (every trial's driven trajectory, successful or not); forbidden false positives = frames with a
 false forbidden region over all frames the planner segmented (pooled over its trials).
@@ -16,7 +16,7 @@ import numpy as np
 from .config import ELEVATION, GANAV, OUTCOMES, PLANNER_LABELS, SEGFORMER, SEGMENTING, TRUTH
 from .runner import BenchmarkRun
 
-# The paper's GA-Nav figures per scenario (REFERENCE.md section 4; real robots, >= 10 trials each).
+# The paper's GA-Nav figures per scenario (its navigation table; real robots, >= 10 trials each).
 PAPER_SCENARIOS = ("walkway", "trail", "dirt_road", "off_road")
 PAPER_GANAV = {"success": (86, 77, 79, 71), "roughness": (0.098, 0.164, 0.211, 0.725),
                "selection": (98, 96, 94, 81), "forbidden_fp": (0.88, 1.23, 3.17, 7.85)}

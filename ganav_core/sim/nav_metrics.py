@@ -1,4 +1,4 @@
-"""Navigation figures of a driven trajectory in a synthetic world (REFERENCE.md section 4 definitions)."""
+"""Navigation figures of a driven trajectory in a synthetic world (the GA-Nav paper's definitions)."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,5 +1,5 @@
 # Clearpath Jackal (J100) with a RealSense-like camera (70 degree field of view) and a 16-beam LiDAR.
-# Limits and sizes from the ROS 2 platform config (REFERENCE.md section 5). Each section is read by
+# Limits and sizes from the ROS 2 platform config (clearpath_config). Each section is read by
 # one component; add new sections for new components. base_link is on the ground under the centre.
 robot:
   name: jackal
@@ -100,7 +100,7 @@ costmap:                       # terrain costs for this robot (ganav_core.costma
     obstacle: 100
     navigable: 10              # rugd_4's merged ground group
     water: 100                 # rugd_4
-  slope_critical_rad: 1.0      # REFERENCE.md section 5's recipe
+  slope_critical_rad: 1.0      # the common traversability recipe's value
   step_critical_m: 0.08        # below the 0.098 m wheel radius: a Jackal cannot climb the recipe's 0.12 m
   roughness_critical_m: 0.05
   slope_weight: 0.4

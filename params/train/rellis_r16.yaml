@@ -1,4 +1,4 @@
-# GA-Nav-r16 on RELLIS-3D, the paper's recipe (REFERENCE.md section 3). data.root: your local
+# GA-Nav-r16 on RELLIS-3D, the paper's recipe (Guan et al., RA-L 2022). data.root: your local
 # RELLIS-3D (raw Rellis-3D/<seq>/pylon_camera_node... or the flattened image/ + annotation/ layout).
 name: rellis_r16
 model: {variant: ganav-r16, backbone: mit-b0}

@@ -1,4 +1,4 @@
-# GA-Nav-r16 on RUGD, the paper's recipe (REFERENCE.md section 3). Point data.root at your local copy
+# GA-Nav-r16 on RUGD, the paper's recipe (Guan et al., RA-L 2022). Point data.root at your local copy
 # of RUGD (RUGD_frames-with-annotations/ and RUGD_annotations/), or pass --root.
 name: rugd_r16
 model: {variant: ganav-r16, backbone: mit-b0}

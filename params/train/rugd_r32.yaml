@@ -1,4 +1,4 @@
-# GA-Nav-r32 on RUGD, the paper's recipe (REFERENCE.md section 3). Point data.root at your local copy
+# GA-Nav-r32 on RUGD, the paper's recipe (Guan et al., RA-L 2022). Point data.root at your local copy
 # of RUGD (RUGD_frames-with-annotations/ and RUGD_annotations/), or pass --root.
 name: rugd_r32
 model: {variant: ganav-r32, backbone: mit-b0}
