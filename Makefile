@@ -26,8 +26,10 @@ venv: $(BIN)/.installed
 demo: venv
 	$(BIN)/ganav-ros demo
 
+# Lint first (ruff.toml), then the tests; the venv has the ROS wheels, so ROS tests must not skip.
 test: venv
-	$(BIN)/python -m pytest -q
+	$(BIN)/ruff check .
+	GANAV_REQUIRE_ROS=1 $(BIN)/python -m pytest -q
 
 clean:
 	rm -rf $(VENV) build *.egg-info

@@ -7,8 +7,8 @@ from torch.utils.data import DataLoader, Subset
 
 from .data.base import SegmentationDataset
 from .data.transforms import EvalTransform, TransformConfig
-from .metrics import MetricResult, SegmentationMetric
 from .inference import upsample_logits
+from .metrics import MetricResult, SegmentationMetric
 
 
 @torch.no_grad()

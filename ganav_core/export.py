@@ -35,7 +35,8 @@ def export_onnx(model: nn.Module, path: str | Path, height: int, width: int) -> 
                               opset_version=OPSET, dynamo=False, do_constant_folding=True)
         except Exception as exc:
             tmp.unlink(missing_ok=True)
-            raise GanavError(f"export: ONNX export failed ({type(exc).__name__}: {str(exc).splitlines()[0][:200]})") from exc
+            first_line = str(exc).splitlines()[0][:200]
+            raise GanavError(f"export: ONNX export failed ({type(exc).__name__}: {first_line})") from exc
     tmp.replace(path)  # never leave a half-written model under the final name
     return path
 

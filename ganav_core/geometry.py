@@ -12,8 +12,8 @@ translation of the optical-from-base transform; pixels above the horizon have no
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -43,7 +43,7 @@ class CameraModel:
             raise GanavError(f"camera intrinsics fx={self.fx}, fy={self.fy}, cx={self.cx}, cy={self.cy} are not valid")
 
     @classmethod
-    def from_k(cls, k: Sequence[float], width: int, height: int) -> "CameraModel":
+    def from_k(cls, k: Sequence[float], width: int, height: int) -> CameraModel:
         """From CameraInfo's row-major 3x3 K and image size (skew is not supported)."""
         k = np.asarray(k, np.float64).reshape(-1)
         if k.size != 9:
@@ -53,7 +53,7 @@ class CameraModel:
         return cls(int(width), int(height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
 
     @classmethod
-    def from_spec(cls, spec: CameraSpec) -> "CameraModel":
+    def from_spec(cls, spec: CameraSpec) -> CameraModel:
         """From a robot profile's camera: square pixels, principal point at the image centre."""
         fx = (spec.width / 2.0) / math.tan(math.radians(spec.horizontal_fov_deg) / 2.0)
         return cls(spec.width, spec.height, fx, fx, (spec.width - 1) / 2.0, (spec.height - 1) / 2.0)

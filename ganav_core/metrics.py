@@ -8,8 +8,8 @@ and the means skip NaN. Everything is in percent.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import torch
 
@@ -78,14 +78,15 @@ class SegmentationMetric:
         if label.numel():
             bad = (label < 0) | (label >= g)
             if bad.any():
-                raise ValueError(f"label value {int(label[bad][0])} is not a group id 0..{g - 1} nor {self.ignore_index}")
+                raise ValueError(f"label value {int(label[bad][0])} is not a group id 0..{g - 1} "
+                                 f"nor {self.ignore_index}")
             bad = (pred < 0) | (pred >= g)
             if bad.any():
                 raise ValueError(f"prediction value {int(pred[bad][0])} is not a group id 0..{g - 1}")
         counts = torch.bincount(label * g + pred, minlength=g * g)
         self.confusion += counts.reshape(g, g).to(self.confusion.device, torch.int64)
 
-    def merge(self, other: "SegmentationMetric") -> None:
+    def merge(self, other: SegmentationMetric) -> None:
         self.confusion += other.confusion.to(self.confusion.device)
 
     def compute(self) -> MetricResult:

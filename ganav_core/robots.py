@@ -12,9 +12,10 @@ the `*_rad` properties give radians.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, Mapping, TypeVar
+from typing import Any, Literal, TypeVar
 
 from .config import load_config, read_yaml
 from .errors import ConfigError, GanavError

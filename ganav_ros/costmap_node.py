@@ -19,8 +19,16 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
 
-from ganav_core.costmap import (CLOCK, DROPPED_OUTCOMES, INTEGRATE, NO_POSE, Costmap, InputRejected, PoseBuffer,
-                                SensorAssociator)
+from ganav_core.costmap import (
+    CLOCK,
+    DROPPED_OUTCOMES,
+    INTEGRATE,
+    NO_POSE,
+    Costmap,
+    InputRejected,
+    PoseBuffer,
+    SensorAssociator,
+)
 from ganav_core.geometry import pose_matrix
 from ganav_core.monitor import LatencyWindow, StreamHealth
 

@@ -15,9 +15,9 @@ process environment is changed only by `apply`, before rclpy creates its first c
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping, MutableMapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, MutableMapping
 
 from ganav_core.paths import params_dir
 

@@ -3,9 +3,10 @@
 A Jackal drives to a goal in the embedded default world (walkway, seed 1) with the shipped
 checkpoint; sim_node runs on simulated time and waits for each frame's segmentation, so the demo
 keeps its behaviour on a slow machine. DDS stays on this host (localhost discovery, the demo's
-own domain: ROS_DOMAIN_ID if set, else 57) with the shipped large-frames profile. Everything is recorded to OUT/demo.mcap (a rosbag2 folder);
-OUT/summary.png shows the world from above with the driven trajectory, the last costmap, and a
-camera frame with its overlay; OUT/summary.json has the figures.
+own domain: ROS_DOMAIN_ID if set, else 57) with the shipped large-frames profile. Everything is
+recorded to OUT/demo.mcap (a rosbag2 folder); OUT/summary.png shows the world from above with the
+driven trajectory, the last costmap, and a camera frame with its overlay; OUT/summary.json has the
+figures.
 """
 from __future__ import annotations
 
@@ -26,7 +27,8 @@ from .launcher import Stack, stack_spec
 DEMO_PRODUCTS = {"metadata.yaml", "summary.png", "summary.json"}  # plus <out name>.mcap
 # Every topic of the run, with its type (the recorder subscribes before the nodes start).
 RECORDED = {
-    "/camera/image_raw/compressed": "sensor_msgs/msg/CompressedImage", "/camera/camera_info": "sensor_msgs/msg/CameraInfo",
+    "/camera/image_raw/compressed": "sensor_msgs/msg/CompressedImage",
+    "/camera/camera_info": "sensor_msgs/msg/CameraInfo",
     "/lidar/points": "sensor_msgs/msg/PointCloud2", "/odom": "nav_msgs/msg/Odometry",
     "/goal_pose": "geometry_msgs/msg/PoseStamped", "/ganav/groups": "sensor_msgs/msg/Image",
     "/ganav/overlay": "sensor_msgs/msg/Image", "/ganav/costmap": "nav_msgs/msg/OccupancyGrid",
@@ -83,7 +85,8 @@ class _Watcher:
         self.node.create_subscription(Odometry, "/ganav/sim/pose", self._pose, 50)
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._diag, 50)
         self.node.create_subscription(Image, "/ganav/overlay", lambda m: self.last.__setitem__("overlay", m), 5)
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
         self.node.create_subscription(PoseStamped, "/goal_pose", lambda m: self.last.__setitem__("goal", m), latched)
         self.node.create_subscription(OccupancyGrid, "/ganav/costmap", lambda m: self.last.__setitem__("costmap", m),
                                       latched)

@@ -44,11 +44,9 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-
+from ganav_core.bench.latency_figures import COUNTERS, loss_figures, merge_phases, phase_figures
 from ganav_core.errors import GanavError
 from ganav_core.paths import params_dir
-
-from ganav_core.bench.latency_figures import COUNTERS, loss_figures, merge_phases, phase_figures
 
 from .dds import DEMO_DOMAIN_ID, large_frames_profile, pin_to_localhost
 
@@ -257,7 +255,7 @@ class Probe:
         if camera:
             period["image"] = 1 / camera_hz
         start = time.monotonic()
-        due = {k: start for k in period}
+        due = dict.fromkeys(period, start)
         first = last = None
         while time.monotonic() - start < seconds:
             key = min(due, key=due.get)

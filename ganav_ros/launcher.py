@@ -14,8 +14,9 @@ import signal
 import subprocess
 import threading
 import time
+from collections.abc import Iterable, Mapping
 from pathlib import Path
-from typing import Any, Iterable, Mapping
+from typing import Any
 
 from .dds import DdsSettings, pin_to_localhost, user_environment
 from .stack import NodeDescription, stack_nodes
@@ -106,7 +107,7 @@ class Stack:
                 return None, 0
 
     def stop(self, grace: float = 10.0) -> None:
-        for name, proc in self.procs.items():
+        for proc in self.procs.values():
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGINT)
         deadline = time.monotonic() + grace

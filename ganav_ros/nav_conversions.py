@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import array
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 import numpy as np
 
@@ -66,7 +66,10 @@ def occupancy_grid_to_cost_grid(msg) -> CostGrid:
     rows, cols = int(info.height), int(info.width)
     if rows <= 0 or cols <= 0 or not info.resolution > 0:
         raise BadMessage("size", f"grid {cols}x{rows} at resolution {info.resolution}")
-    data = msg.data.astype(np.int8) if isinstance(msg.data, np.ndarray) else np.frombuffer(memoryview(msg.data), np.int8)
+    if isinstance(msg.data, np.ndarray):
+        data = msg.data.astype(np.int8)
+    else:
+        data = np.frombuffer(memoryview(msg.data), np.int8)
     if data.size != rows * cols:
         raise BadMessage("truncated", f"{data.size} cells of data for a {cols}x{rows} grid")
     q = info.origin.orientation

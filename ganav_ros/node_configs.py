@@ -7,8 +7,9 @@ loads the node's file in `params/`. Topic names are relative, so a namespace
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Literal, Mapping
+from typing import Any, Literal
 
 from ganav_core.config import config_to_dict, load_config
 from ganav_core.costmap import CostmapConfig

@@ -16,6 +16,7 @@ explicitly (a parameter file or -p) overrides that one value.
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import sys
 
@@ -30,14 +31,30 @@ from std_msgs.msg import Empty
 
 from ganav_core.monitor import StreamHealth
 from ganav_core.planner import Navigator
-from ganav_core.planner.navigator import (CANCELLED, CONTROL_ERROR, GOAL_REACHED, IDLE, MOVING, NO_PATH,
-                                          STALE_COSTMAP, STALE_ODOMETRY, WAITING, IdleCommands)
+from ganav_core.planner.navigator import (
+    CANCELLED,
+    CONTROL_ERROR,
+    GOAL_REACHED,
+    IDLE,
+    MOVING,
+    NO_PATH,
+    STALE_COSTMAP,
+    STALE_ODOMETRY,
+    WAITING,
+    IdleCommands,
+)
 from ganav_core.robots import load_command_spec, load_robot
 
 from .conversions import BadMessage
 from .diagnostics import ERROR, OK, STALE, WARN, make_diagnostics
-from .nav_conversions import (command_type_name, command_type_warnings, occupancy_grid_to_cost_grid,
-                              odometry_to_state, path_to_msg, pose_stamped_to_pose)
+from .nav_conversions import (
+    command_type_name,
+    command_type_warnings,
+    occupancy_grid_to_cost_grid,
+    odometry_to_state,
+    path_to_msg,
+    pose_stamped_to_pose,
+)
 from .node_configs import PLANNER_PREFIX, PlannerNodeConfig, effective_planner_config
 from .node_runtime import run_node
 from .params import NODE_OPTIONS, configure
@@ -272,10 +289,9 @@ class PlannerNode(Node):
 
     def destroy_node(self) -> None:
         if not self.idle_commands.silent:
-            try:  # leave the robot stopped; an idle, silent node leaves cmd_vel to the others
+            # leave the robot stopped; an idle, silent node leaves cmd_vel to the others
+            with contextlib.suppress(Exception):
                 self._publish_cmd(0.0, 0.0)
-            except Exception:  # noqa: BLE001 - shutting down anyway
-                pass
         super().destroy_node()
 
 

@@ -3,8 +3,9 @@
 Messages are published as the bag's serialised CDR bytes (no conversion), on the recorded timing
 scaled by `rate`, or back to back with `max_speed` (after waiting for subscribers; reliable readers
 acknowledge each message before the next). DDS: the user's settings, LOCALHOST discovery where the
-range is unset, the shipped large-frames Fast DDS profile where none is set. Chosen topics are recorded into a new rosbag2 bag
-(MCAP storage) that rosbags and mcap read; an error or Ctrl-C closes it properly, readable up to there.
+range is unset, the shipped large-frames Fast DDS profile where none is set. Chosen topics are
+recorded into a new rosbag2 bag (MCAP storage) that rosbags and mcap read; an error or Ctrl-C
+closes it properly, readable up to there.
 """
 from __future__ import annotations
 
@@ -71,7 +72,7 @@ class Recorder:
             self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self._writer.open()
         store = get_typestore(Stores.ROS2_JAZZY)
-        self.counts = {t: 0 for t in topics}
+        self.counts = dict.fromkeys(topics, 0)
         self._subs = []
         for topic, msgtype in topics.items():
             conn = self._writer.add_connection(topic, msgtype, typestore=store)
@@ -111,7 +112,8 @@ def _topic_types(node, reader, topics: list[str], timeout: float) -> dict[str, s
                 known[topic] = graph[topic]
                 break
             if time.monotonic() > deadline:
-                raise GanavError(f"cannot record {topic}: no publisher appeared within {timeout:.0f} s to tell its type")
+                raise GanavError(f"cannot record {topic}: no publisher appeared within {timeout:.0f} s "
+                                 "to tell its type")
             time.sleep(0.05)
         types[topic] = known[topic]
     return types

@@ -24,13 +24,13 @@ shared memory; give it to the camera driver too: docs/robot.md).
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, OpaqueFunction
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from ganav_ros.dds import user_environment
 from ganav_ros.stack import LAUNCH_ARGUMENTS, nodes_from_launch_arguments
+from launch import LaunchDescription
 
 
 def _nodes(context):

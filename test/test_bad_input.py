@@ -39,7 +39,7 @@ def test_unknown_variant_and_bad_config_values_name_the_key():
         load_config(ModelConfig, {"dropout": "high"}, where="model")
     with pytest.raises(ConfigError, match=r"model\.heads: unknown key; allowed keys are"):
         load_config(ModelConfig, {"heads": 6}, where="model")
-    with pytest.raises(ConfigError, match="model.variant"):
+    with pytest.raises(ConfigError, match=r"model\.variant"):
         build_model(variant="unet")
 
 

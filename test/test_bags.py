@@ -9,7 +9,12 @@ from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
 from ganav_core.bags import (
-    compressed_to_numpy, image_to_numpy, pointcloud_to_numpy, read_messages, stamp_ns, summarize_bag,
+    compressed_to_numpy,
+    image_to_numpy,
+    pointcloud_to_numpy,
+    read_messages,
+    stamp_ns,
+    summarize_bag,
 )
 from ganav_core.bags import make as bag_make
 from ganav_core.bags.make import BAG_START_NS, MakeBagConfig, make_bag
@@ -57,7 +62,7 @@ def test_rosbags_reads_every_topic_with_its_type_count_and_stamps(bag):
     assert report.counts == {t: n for t, (_, n) in EXPECTED.items()}
     world = make_world(CONFIG.scenario, CONFIG.seed)
     scans, images, groups, classes = [], [], [], []
-    for topic, msgtype, log_time, msg in read_messages(out):
+    for topic, _msgtype, log_time, msg in read_messages(out):
         assert stamp_ns(msg) == log_time and log_time >= BAG_START_NS
         if topic == "/camera/image_raw":
             assert (msg.encoding, msg.width, msg.height, msg.step) == ("rgb8", 160, 120, 480)
@@ -100,7 +105,7 @@ def test_mcap_reader_decodes_the_same_bag_independently(bag):
         channels = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
         assert channels == {t: msgtype for t, (msgtype, _) in EXPECTED.items()}
         assert all(c.message_encoding == "cdr" for c in summary.channels.values())
-        for schema, channel, message, msg in reader.iter_decoded_messages():
+        for _schema, channel, message, msg in reader.iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
             stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
             assert stamp == message.log_time == message.publish_time

@@ -4,11 +4,11 @@ import json
 import numpy as np
 import pytest
 
+from ganav_core.bench.latency_figures import loss_figures, merge_phases, phase_figures
 from ganav_core.checkpoint import save_checkpoint
 from ganav_core.cli import main
 from ganav_core.groups.grouping import load_grouping
 from ganav_core.model import build_model
-from ganav_core.bench.latency_figures import loss_figures, merge_phases, phase_figures
 from ganav_ros.latency_bench import _restamp, _stamp_of, configuration_env
 
 MS = 1_000_000  # ns

@@ -20,7 +20,7 @@ def test_model_info_table_shows_the_paper_column_at_the_paper_size(capsys):
     assert main(["model-info", "--variant", "ganav-r32"]) == 0
     out = capsys.readouterr().out
     assert "550 x 688 (H x W)" in out
-    line = next(l for l in out.splitlines() if l.startswith("ganav-r32"))
+    line = next(row for row in out.splitlines() if row.startswith("ganav-r32"))
     assert line.split()[-2:] == ["6.21", "4.54"]
 
 
@@ -31,7 +31,7 @@ def test_bench_model_writes_interleaved_figures_and_ratios(tmp_path, capsys):
     data = json.loads(out.read_text())
     rows = {(r["variant"], r["backend"]): r for r in data["results"]}
     assert set(rows) == {(v, b) for v in ("ganav-r32", "segformer-b0") for b in ("torch", "onnxruntime")}
-    for (variant, backend), row in rows.items():
+    for (_variant, backend), row in rows.items():
         ref = rows[("segformer-b0", backend)]["img_per_s"]
         assert math.isclose(row["ratio_to_segformer_b0"], row["img_per_s"] / ref)
         assert row["min"] <= row["img_per_s"] <= row["max"]

@@ -22,7 +22,8 @@ def test_sample_bag_messages_decode():
         seen.setdefault(topic, msg)
     jpeg = seen["/camera/image_raw/compressed"]
     rgb = compressed_to_rgb(jpeg)
-    expected = cv2.cvtColor(cv2.imdecode(np.frombuffer(bytes(jpeg.data), np.uint8), cv2.IMREAD_COLOR), cv2.COLOR_BGR2RGB)
+    expected = cv2.cvtColor(cv2.imdecode(np.frombuffer(bytes(jpeg.data), np.uint8), cv2.IMREAD_COLOR),
+                            cv2.COLOR_BGR2RGB)
     assert rgb.shape == (480, 640, 3) and np.array_equal(rgb, expected)
     gt = seen["/ganav/groups_gt"]
     mask = image_to_mask(gt)

@@ -3,8 +3,7 @@ their own stamp, hand-computed cases, and a random stream checked against a brut
 import numpy as np
 import pytest
 
-from ganav_core.costmap import (CLEARED, CLOCK, INTEGRATE, NO_POSE, REPLACED, PoseBuffer,
-                                SensorAssociator)
+from ganav_core.costmap import CLEARED, CLOCK, INTEGRATE, NO_POSE, REPLACED, PoseBuffer, SensorAssociator
 from ganav_core.geometry import planar_pose_matrix
 
 

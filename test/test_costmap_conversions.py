@@ -1,17 +1,19 @@
 """PointCloud2 and CameraInfo conversions of the costmap node (rclpy messages and rosbags ones)."""
+import re
+
 import numpy as np
 import pytest
 
 pytest.importorskip("sensor_msgs")
 
-from sensor_msgs.msg import CameraInfo, PointCloud2, PointField  # noqa: E402
+from sensor_msgs.msg import CameraInfo, PointCloud2, PointField
 
-from ganav_core.bags.messages import camera_info_msg, pointcloud_msg, pointcloud_to_numpy  # noqa: E402
-from ganav_core.geometry import CameraModel  # noqa: E402
-from ganav_core.robots import CameraSpec  # noqa: E402
-from ganav_core.sim.camera import camera_intrinsics  # noqa: E402
-from ganav_ros.cloud_conversions import camera_info_to_model, pointcloud2_to_array  # noqa: E402
-from ganav_ros.conversions import BadMessage  # noqa: E402
+from ganav_core.bags.messages import camera_info_msg, pointcloud_msg, pointcloud_to_numpy
+from ganav_core.geometry import CameraModel
+from ganav_core.robots import CameraSpec
+from ganav_core.sim.camera import camera_intrinsics
+from ganav_ros.cloud_conversions import camera_info_to_model, pointcloud2_to_array
+from ganav_ros.conversions import BadMessage
 
 
 def _packed_cloud(points, layout, point_step, width, height=1, row_pad=0, big_endian=False):
@@ -76,7 +78,8 @@ def test_malformed_clouds_raise_bad_message_with_a_kind():
         with pytest.raises(BadMessage) as err:
             pointcloud2_to_array(msg)
         assert err.value.kind == kind
-    assert "no z field (it has x, y)" in str(pytest.raises(BadMessage, pointcloud2_to_array, no_z).value)
+    with pytest.raises(BadMessage, match=re.escape("no z field (it has x, y)")):
+        pointcloud2_to_array(no_z)
     empty = _packed_cloud(np.zeros((0, 3)), layout, 12, 0)
     assert pointcloud2_to_array(empty).shape == (0, 3)
 

@@ -113,7 +113,7 @@ def test_a_slope_under_the_limit_is_costed_by_its_angle_and_never_lethal(angle):
     costmap = scan_from(Costmap(CostmapConfig(), robot=JACKAL, terrain=terrain), JACKAL, poses, ramp=(2.0, angle))
     terms = costmap.elevation_terms()
     cost = terms.cost
-    cx, cy = costmap.window.geometry.cell_centres()
+    cx, _cy = costmap.window.geometry.cell_centres()
     on_ramp = (cost >= 0) & (cx > 2.3) & (cx < 7.0)
     assert on_ramp.sum() > 300
     assert not (cost == 100).any()
@@ -128,7 +128,7 @@ def test_a_slope_over_the_limit_is_lethal():
     poses = [(0.0, y, 0.0) for y in (-0.5, 0.0, 0.5)]
     costmap = scan_from(Costmap(CostmapConfig(), robot=JACKAL, terrain=terrain), JACKAL, poses, ramp=(2.5, 1.2))
     cost = costmap.layer("elevation")
-    cx, cy = costmap.window.geometry.cell_centres()
+    cx, _cy = costmap.window.geometry.cell_centres()
     ramp = (cost >= 0) & (cx > 2.7)
     flat = (cost >= 0) & (cx < 2.3)
     assert ramp.sum() > 20 and flat.sum() > 300

@@ -12,16 +12,16 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import OutputReader, Peer, node_process, stop_process, wait_for, wait_for_line  # noqa: E402
+from ros_helpers import OutputReader, Peer, node_process, stop_process, wait_for, wait_for_line
 
-from ganav_core.bags import messages as m  # noqa: E402
-from ganav_core.bags.io import BagWriter, read_messages  # noqa: E402
-from ganav_core.costmap import fuse  # noqa: E402
-from ganav_core.robots import load_robot  # noqa: E402
-from ganav_core.sim import SimSession, make_world  # noqa: E402
-from ganav_core.sim.robot import RobotSimulator  # noqa: E402
-from ganav_core.sim.transforms import Pose2D  # noqa: E402
-from ganav_ros.nav_conversions import occupancy_grid_to_cost_grid  # noqa: E402
+from ganav_core.bags import messages as m
+from ganav_core.bags.io import BagWriter, read_messages
+from ganav_core.costmap import fuse
+from ganav_core.robots import load_robot
+from ganav_core.sim import SimSession, make_world
+from ganav_core.sim.robot import RobotSimulator
+from ganav_core.sim.transforms import Pose2D
+from ganav_ros.nav_conversions import occupancy_grid_to_cost_grid
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE_BAG = ROOT / "bags" / "sample_trail"

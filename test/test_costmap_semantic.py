@@ -147,12 +147,12 @@ def test_elevation_surface_projection_skips_cells_hidden_behind_a_ridge():
     cx, cy = geometry.cell_centres()
     heights = np.where((cx > 4.0) & (cx < 4.5), 1.0, 0.0)  # a 1 m ridge across the view, camera at 0.45 m
     mask = np.full((CAMERA.height, CAMERA.width), 2, np.uint8)
-    groups, in_view = costmap.projector.on_surface(mask, geometry, np.eye(4), heights)
+    _groups, in_view = costmap.projector.on_surface(mask, geometry, np.eye(4), heights)
     ahead = np.abs(cy) < 1.0
     assert in_view[ahead & (cx > 1.5) & (cx < 3.9)].all()
     assert in_view[ahead & (cx > 4.0) & (cx < 4.5)].any()  # the ridge's own face and top
     assert not in_view[ahead & (cx > 4.7)].any()  # hidden ground behind it
-    flat, flat_view = costmap.projector.flat(mask, geometry, np.eye(4))
+    _flat, flat_view = costmap.projector.flat(mask, geometry, np.eye(4))
     assert flat_view[ahead & (cx > 4.7) & (cx < 8.0)].all()  # the flat plane has no occlusion
 
 

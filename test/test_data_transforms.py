@@ -145,7 +145,7 @@ def test_eval_transform_resizes_image_keeps_label():
 def test_config_is_validated():
     cfg = load_config(TransformConfig, {"crop_size_hw": [375, 600], "image_scale_wh": [1920, 1200]})
     assert cfg.crop_size_hw == (375, 600)
-    with pytest.raises(ConfigError, match="ratio_range: lower bound 2.0 is above upper bound 0.5"):
+    with pytest.raises(ConfigError, match=r"ratio_range: lower bound 2\.0 is above upper bound 0\.5"):
         load_config(TransformConfig, {"ratio_range": [2.0, 0.5]})
     with pytest.raises(ConfigError, match=r"crop_size_hw: 0 is below the minimum 1"):
         load_config(TransformConfig, {"crop_size_hw": [0, 10]})

@@ -9,8 +9,7 @@ import sys
 
 import pytest
 
-from ganav_ros.dds import (DDS_VARIABLES, DEMO_DOMAIN_ID, large_frames_profile, pinned_environment,
-                           user_environment)
+from ganav_ros.dds import DDS_VARIABLES, DEMO_DOMAIN_ID, large_frames_profile, pinned_environment, user_environment
 
 USER = {"ROS_DOMAIN_ID": "12", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET", "ROS_STATIC_PEERS": "192.0.2.7",
         "RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp", "FASTRTPS_DEFAULT_PROFILES_FILE": "/opt/robot/dds.xml"}
@@ -69,8 +68,10 @@ def test_our_own_jobs_always_pin_discovery_to_this_host():
 
 def test_the_makefile_and_ci_pin_localhost_and_a_domain():
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    makefile = open(os.path.join(root, "Makefile")).read()
-    ci = open(os.path.join(root, ".ci", "run")).read()
+    with open(os.path.join(root, "Makefile")) as f:
+        makefile = f.read()
+    with open(os.path.join(root, ".ci", "run")) as f:
+        ci = f.read()
     for text in (makefile, ci):
         assert "ROS_AUTOMATIC_DISCOVERY_RANGE" in text and "LOCALHOST" in text and "ROS_DOMAIN_ID" in text
         assert "SUBNET" not in text
@@ -95,7 +96,8 @@ def test_the_clearpath_topics_file_names_known_parameters_only():
     from ganav_ros.params import flatten
 
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    document = yaml.safe_load(open(os.path.join(root, "params", "clearpath.yaml")))
+    with open(os.path.join(root, "params", "clearpath.yaml")) as f:
+        document = yaml.safe_load(f)
     for name, cls in (("segmentation_node", SegmentationNodeConfig), ("costmap_node", CostmapNodeConfig),
                       ("planner_node", PlannerNodeConfig)):
         values = ros_parameters(document, name)

@@ -5,10 +5,10 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import unique_domain  # noqa: E402
+from ros_helpers import unique_domain
 
-from ganav_core.bags.io import read_messages  # noqa: E402
-from ganav_ros.demo import run_demo  # noqa: E402
+from ganav_core.bags.io import read_messages
+from ganav_ros.demo import run_demo
 
 
 def test_short_demo_reaches_its_goal_without_collision(tmp_path, monkeypatch):

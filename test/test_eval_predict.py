@@ -5,8 +5,8 @@ import cv2
 import numpy as np
 import pytest
 import torch
-
 from fixtures import make_rugd_tree
+
 from ganav_core.checkpoint import save_checkpoint
 from ganav_core.cli import main
 from ganav_core.data import RugdDataset
@@ -29,7 +29,7 @@ def setup(tmp_path_factory):
 
 
 def test_eval_scores_what_the_model_predicts(setup, capsys):
-    tmp, root, ck, model = setup
+    tmp, root, ck, _model = setup
     out = tmp / "eval.json"
     assert main(["eval", "--checkpoint", str(ck), "--dataset", "rugd", "--root", str(root), "--split", "all",
                  "--workers", "0", "--json", str(out)]) == 0
@@ -48,7 +48,7 @@ def test_eval_scores_what_the_model_predicts(setup, capsys):
 
 
 def test_eval_rejects_a_checkpoint_from_another_grouping(setup, capsys):
-    tmp, root, ck, _ = setup
+    _tmp, root, ck, _ = setup
     assert main(["eval", "--checkpoint", str(ck), "--dataset", "rugd", "--root", str(root), "--split", "all",
                  "--grouping", "rugd_6_paper"]) == 2
     err = capsys.readouterr().err.strip()

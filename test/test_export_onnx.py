@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 import torch
 
-from ganav_core.cli import main
 from ganav_core.checkpoint import load_checkpoint, save_checkpoint
+from ganav_core.cli import main
 from ganav_core.export import export_onnx, onnx_session, run_onnx
 from ganav_core.model import build_model
 

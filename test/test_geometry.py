@@ -8,7 +8,13 @@ import pytest
 
 from ganav_core.errors import GanavError
 from ganav_core.geometry import (
-    CameraModel, base_from_camera, ground_pixel_mask, ground_to_image, horizon_line, image_to_ground, pose_matrix,
+    CameraModel,
+    base_from_camera,
+    ground_pixel_mask,
+    ground_to_image,
+    horizon_line,
+    image_to_ground,
+    pose_matrix,
     rotation_rpy,
 )
 from ganav_core.robots import CameraMount, CameraSpec, load_robot

@@ -16,7 +16,6 @@ from pathlib import Path
 
 import pytest
 import yaml
-
 from ros_helpers import OutputReader, interrupt
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -6,6 +6,7 @@ import os
 import shlex
 import sys
 from pathlib import Path
+from typing import ClassVar
 
 import pytest
 import yaml
@@ -172,7 +173,7 @@ def test_cli_bad_robot_is_one_line_and_status_2(capsys):
 
 
 class _RecordingStack:
-    made: list = []
+    made: ClassVar[list] = []
 
     def __init__(self, specs, echo=print, domain_id=None, env=None, dds=None):
         self.specs, self.env, self.dds, self.echo = specs, env, dds, echo

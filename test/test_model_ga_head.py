@@ -46,7 +46,7 @@ def test_attention_heads_follow_the_grouping():
 
 def _attention_by_definition(att, x):
     """logits[g, i, j] = q_i . (k_j + R_h[y_j - y_i] + R_w[x_j - x_i]) with q scaled, loop over tokens."""
-    b, c, h, w = x.shape
+    _b, c, h, w = x.shape
     g, d = att.heads, att.head_dim
     q = att.q(x)[0].view(g, d, h * w) * att.scale
     k = att.k(x)[0].view(g, d, h * w)
@@ -117,7 +117,8 @@ def test_ga_loss_is_binary_ce_with_logit_2s_minus_1_and_skips_ignore():
     diag = torch.tensor([[[[0.0, 1.0]], [[2.0, -1.0]]]])  # (1, G=2, 1, 2)
     labels = torch.tensor([[[1, 255]]])
     # Only pixel 0 counts: group 0 negative with s=0, group 1 positive with s=2.
-    expected = -math.log(1 - torch.sigmoid(torch.tensor(-1.0)).item()) - math.log(torch.sigmoid(torch.tensor(3.0)).item())
+    negative, positive = torch.sigmoid(torch.tensor(-1.0)).item(), torch.sigmoid(torch.tensor(3.0)).item()
+    expected = -math.log(1 - negative) - math.log(positive)
     assert math.isclose(ga_loss(diag, labels).item(), expected, rel_tol=1e-6)
 
 

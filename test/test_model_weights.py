@@ -90,7 +90,8 @@ def test_published_namings_load_to_the_same_outputs(source, tmp_path, maker, nam
 
 def test_weights_of_another_size_are_rejected_naming_the_mismatches(source):
     b1 = MixTransformer(MIT_SPECS["mit-b1"]).state_dict()
-    with pytest.raises(GanavError, match=r"shape mismatches \(stages\.0\.patch_embed\.proj\.weight \(64, 3, 7, 7\) vs \(32, 3, 7, 7\)"):
+    mismatch = r"shape mismatches \(stages\.0\.patch_embed\.proj\.weight \(64, 3, 7, 7\) vs \(32, 3, 7, 7\)"
+    with pytest.raises(GanavError, match=mismatch):
         load_encoder_weights(MixTransformer(MIT_SPECS["mit-b0"]), b1)
 
 
@@ -109,7 +110,7 @@ def test_unknown_naming_and_unreadable_files_are_one_clear_error(tmp_path):
         load_encoder_weights(MixTransformer(MIT_SPECS["mit-b0"]), {"fc.weight": torch.zeros(2)})
     bad = tmp_path / "broken.pth"
     bad.write_bytes(b"not a torch file")
-    with pytest.raises(GanavError, match="broken.pth: cannot read weights"):
+    with pytest.raises(GanavError, match=r"broken\.pth: cannot read weights"):
         load_encoder_weights(MixTransformer(MIT_SPECS["mit-b0"]), bad)
     with pytest.raises(GanavError, match="weights file not found"):
         load_encoder_weights(MixTransformer(MIT_SPECS["mit-b0"]), tmp_path / "absent.pth")

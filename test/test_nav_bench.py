@@ -7,8 +7,8 @@ import pytest
 
 from ganav_core.checkpoint import load_checkpoint
 from ganav_core.cli import main
-from ganav_core.inference import SHIPPED_CHECKPOINT
 from ganav_core.groups import GROUP_NAMES, RUGD_CLASS_ID, load_grouping
+from ganav_core.inference import SHIPPED_CHECKPOINT
 from ganav_core.nav_bench import OUTCOMES, TrialConfig, TrialResult, run_trial
 from ganav_core.nav_bench.loop import TruthLabeller
 from ganav_core.nav_bench.report import cell_figures, format_markdown, format_table, summarise, write_json

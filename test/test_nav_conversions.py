@@ -5,16 +5,23 @@ import numpy as np
 import pytest
 
 pytest.importorskip("rclpy")
-from builtin_interfaces.msg import Time  # noqa: E402
-from geometry_msgs.msg import PoseStamped  # noqa: E402
-from nav_msgs.msg import OccupancyGrid, Odometry, Path  # noqa: E402
-from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import PoseStamped
+from nav_msgs.msg import OccupancyGrid, Odometry, Path
+from rclpy.serialization import deserialize_message, serialize_message
 
-from ganav_core.grid import CostGrid  # noqa: E402
-from ganav_ros.conversions import BadMessage  # noqa: E402
-from ganav_ros.nav_conversions import (  # noqa: E402
-    cost_grid_to_occupancy_grid, occupancy_grid_to_cost_grid, odometry_to_state, path_to_msg, path_yaws,
-    pose_stamped_to_pose, quaternion_from_yaw, yaw_from_quaternion)
+from ganav_core.grid import CostGrid
+from ganav_ros.conversions import BadMessage
+from ganav_ros.nav_conversions import (
+    cost_grid_to_occupancy_grid,
+    occupancy_grid_to_cost_grid,
+    odometry_to_state,
+    path_to_msg,
+    path_yaws,
+    pose_stamped_to_pose,
+    quaternion_from_yaw,
+    yaw_from_quaternion,
+)
 
 
 def test_cost_grid_round_trips_through_a_serialised_occupancy_grid():

@@ -28,10 +28,12 @@ def truth_costs(world, profile):
     costs = np.where(groups < 6, GROUP_COST[np.minimum(groups, 5)], -1).astype(np.int8)
     circles = world.obstacles.footprint_circles()
     index = circles[:, 3].astype(int)
-    solid = (world.obstacles.kind[index] != KIND_ID["rock"]) | (world.obstacles.height[index] > profile.limits.ground_clearance)
+    tall = world.obstacles.height[index] > profile.limits.ground_clearance
+    solid = (world.obstacles.kind[index] != KIND_ID["rock"]) | tall
     mask = np.zeros(costs.shape, np.uint8)
     for x, y, r, _ in circles[solid]:
-        cv2.circle(mask, (int(round((x - x0) / RES - 0.5)), int(round((y - y0) / RES - 0.5))), int(math.ceil(r / RES)), 1, -1)
+        cv2.circle(mask, (int(round((x - x0) / RES - 0.5)), int(round((y - y0) / RES - 0.5))),
+                   int(math.ceil(r / RES)), 1, -1)
     costs[mask > 0] = 100
     return costs, x0, y0
 
@@ -100,10 +102,11 @@ def test_a_goal_walled_off_by_water_stops_the_robot_outside_the_water():
     classes = world.class_map.copy()
     x0, y0 = world.origin
     rows, cols = np.mgrid[: classes.shape[0], : classes.shape[1]]
-    ring = np.abs(np.hypot((cols + 0.5) * world.resolution + x0 - goal[0], (rows + 0.5) * world.resolution + y0 - goal[1]) - 2.5) < 0.6
+    ring = np.abs(np.hypot((cols + 0.5) * world.resolution + x0 - goal[0],
+                           (rows + 0.5) * world.resolution + y0 - goal[1]) - 2.5) < 0.6
     classes[ring] = WATER
     walled = dataclasses.replace(world, class_map=classes)
-    sim, states, t = drive(walled, "jackal", goal, start=Pose2D(start.x, start.y, heading), limit_s=40.0)
+    sim, states, _t = drive(walled, "jackal", goal, start=Pose2D(start.x, start.y, heading), limit_s=40.0)
     assert not sim.entered_water and not sim.collided, sim.events
     assert states[-1] == "no_path" and states[-10:] == ["no_path"] * 10
     assert math.hypot(sim.x - goal[0], sim.y - goal[1]) > 2.5 + 0.6

@@ -26,13 +26,13 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped  # noqa: E402
 from nav_msgs.msg import OccupancyGrid, Odometry, Path  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from ros_helpers import OutputReader, interrupt  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Empty  # noqa: E402
 
 from ganav_core.grid import CostGrid  # noqa: E402
 from ganav_ros.diagnostics import diagnostics_values  # noqa: E402
 from ganav_ros.nav_conversions import cost_grid_to_occupancy_grid, quaternion_from_yaw  # noqa: E402
-from ros_helpers import OutputReader, interrupt  # noqa: E402
 
 RES = 0.1
 FIELD_ORIGIN = -15.0  # a 30 m x 30 m field, cells of 0.1 m
@@ -291,7 +291,8 @@ def test_stopped_costmap_publisher_zeroes_cmd_vel_within_0_6_s(jackal_node):
     print(f"costmap stopped: first zero command after {first_zero - t0:.3f} s")
     assert first_zero - t0 <= 0.6
     assert all(zero(c) for c in after if c[0] > t0 + 0.6)
-    assert any(d[3]["state"] == "stale_costmap" and d[1] == 3 for d in h.diags if d[0] > t0), [d[1:3] for d in h.diags if d[0] > t0]
+    recent = [d for d in h.diags if d[0] > t0]
+    assert any(d[3]["state"] == "stale_costmap" and d[1] == 3 for d in recent), [d[1:3] for d in recent]
     h.publish_costmap = True
     assert h.run(2.0, until=lambda: h.cmds[-1][1] > 0.1), "did not resume with a fresh costmap"
 
@@ -442,7 +443,8 @@ def test_planner_parameters_override_single_robot_file_values():
     tuned = effective_planner_config("jackal", {"planner.controller.cruise_speed": 0.3,
                                                 "planner.search.inflation_radius": 0.5})
     assert tuned.controller.cruise_speed == 0.3 and tuned.search.inflation_radius == 0.5
-    assert tuned.controller.horizon == jackal.controller.horizon and tuned.search.cost_weight == jackal.search.cost_weight
+    assert tuned.controller.horizon == jackal.controller.horizon
+    assert tuned.search.cost_weight == jackal.search.cost_weight
     assert effective_planner_config("jackal", {"planner.search.inflation_radius": ""}).search.inflation_radius is None
     assert effective_planner_config("husky", {}).controller.cruise_speed == 0.5
     assert PlannerNodeConfig().control_rate == 10.0 and PlannerNodeConfig().input_timeout == 0.5

@@ -10,8 +10,14 @@ from scipy.sparse.csgraph import dijkstra
 from ganav_core.config import load_config
 from ganav_core.errors import ConfigError
 from ganav_core.grid import CostGrid
-from ganav_core.planner import (PlannerConfig, SearchConfig, least_cost_cells, load_planner_config, plan_path,
-                                prepare_grid)
+from ganav_core.planner import (
+    PlannerConfig,
+    SearchConfig,
+    least_cost_cells,
+    load_planner_config,
+    plan_path,
+    prepare_grid,
+)
 from ganav_core.planner.smoothing import blocked_at, resample
 from ganav_core.robots import load_robot
 
@@ -62,7 +68,8 @@ def step_cost(traversal, res, cells) -> float:
 @pytest.mark.parametrize("seed", range(12))
 def test_path_cost_equals_scipy_dijkstra_optimum(seed):
     rng = np.random.default_rng(seed)
-    grid = random_grid(rng, int(rng.integers(25, 70)), int(rng.integers(25, 70)), res=float(rng.choice([0.05, 0.1, 0.2])))
+    rows, cols = int(rng.integers(25, 70)), int(rng.integers(25, 70))
+    grid = random_grid(rng, rows, cols, res=float(rng.choice([0.05, 0.1, 0.2])))
     config = SearchConfig(cost_weight=float(rng.uniform(0.5, 10.0)), unknown_cost=int(rng.integers(0, 90)),
                           inflation_radius=float(rng.uniform(0.0, 0.3)))
     pgrid = prepare_grid(grid, config, JACKAL)

@@ -6,12 +6,12 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import unique_domain  # noqa: E402
+from ros_helpers import unique_domain
 
-from ganav_core.bags.io import read_messages  # noqa: E402
-from ganav_core.errors import GanavError  # noqa: E402
-from ganav_ros.cli import main as ros_main  # noqa: E402
-from ganav_ros.replay import replay  # noqa: E402
+from ganav_core.bags.io import read_messages
+from ganav_core.errors import GanavError
+from ganav_ros.cli import main as ros_main
+from ganav_ros.replay import replay
 
 SAMPLE_BAG = Path(__file__).resolve().parents[1] / "bags" / "sample_trail"
 

@@ -8,14 +8,14 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import Peer, lines_until, node_process, unique_domain, wait_for, wait_for_line  # noqa: E402
+from ros_helpers import Peer, lines_until, node_process, unique_domain, wait_for, wait_for_line
 
-from ganav_core.bags.io import read_messages  # noqa: E402
-from ganav_core.checkpoint import save_checkpoint  # noqa: E402
-from ganav_core.groups.grouping import load_grouping  # noqa: E402
-from ganav_core.inference import Segmenter  # noqa: E402
-from ganav_core.model import build_model  # noqa: E402
-from ganav_ros.conversions import compressed_to_rgb, image_to_mask  # noqa: E402
+from ganav_core.bags.io import read_messages
+from ganav_core.checkpoint import save_checkpoint
+from ganav_core.groups.grouping import load_grouping
+from ganav_core.inference import Segmenter
+from ganav_core.model import build_model
+from ganav_ros.conversions import compressed_to_rgb, image_to_mask
 
 SAMPLE_BAG = Path(__file__).resolve().parents[1] / "bags" / "sample_trail"
 
@@ -25,7 +25,8 @@ def checkpoint(tmp_path_factory):
     """Random weights: these tests check plumbing, not accuracy (test_segmentation_accuracy does that)."""
     path = tmp_path_factory.mktemp("ck") / "r32.pt"
     save_checkpoint(path, build_model(variant="ganav-r32", aux_heads=False),
-                    {"grouping": load_grouping("rugd_6").to_metadata(), "input_size": [120, 160], "variant": "ganav-r32"})
+                    {"grouping": load_grouping("rugd_6").to_metadata(), "input_size": [120, 160],
+                     "variant": "ganav-r32"})
     return path
 
 
@@ -128,7 +129,7 @@ def test_overload_keeps_the_newest_frame_and_counts_drops(checkpoint):
             time.sleep(0.5)
             pub.publish(_image(frame, stamp()))
             sent += 1
-            if wait_for(lambda: delta("received") + delta("lost") == sent, 1.5):
+            if wait_for(lambda sent=sent: delta("received") + delta("lost") == sent, 1.5):
                 ok = wait_for(lambda: delta("processed") == len(listener.masks) - masks_before, 5)
                 break
         time.sleep(0.5)

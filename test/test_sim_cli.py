@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from ganav_core.cli import main
+from ganav_core.data import RugdDataset
 from ganav_core.groups import RUGD_CLASSES
 from ganav_core.sim.dataset import FRAMES_DIR, LABELS_DIR, MANIFEST, write_dataset
 
@@ -51,8 +52,7 @@ def test_labels_are_rugd_colours_and_their_counts_match_the_manifest(dataset):
 
 
 def test_the_rugd_loader_reads_the_synthetic_dataset(dataset):
-    data = pytest.importorskip("ganav_core.data")
-    ds = data.RugdDataset(dataset, split="all", grouping="rugd_6")
+    ds = RugdDataset(dataset, split="all", grouping="rugd_6")
     assert len(ds) == 4
     sample = ds.load_raw(0)
     assert sample.image.shape[:2] == sample.label.shape == (72, 96)

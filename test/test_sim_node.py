@@ -8,10 +8,10 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import Peer, node_process, unique_domain, wait_for  # noqa: E402
+from ros_helpers import Peer, node_process, unique_domain, wait_for
 
-from ganav_core.robots import load_robot  # noqa: E402
-from ganav_core.sim.camera import camera_intrinsics  # noqa: E402
+from ganav_core.robots import load_robot
+from ganav_core.sim.camera import camera_intrinsics
 
 
 def test_sim_node_publishes_on_sim_time_and_follows_cmd_vel():

@@ -6,12 +6,12 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import node_process, unique_domain, wait_for_line  # noqa: E402
-from test_costmap_node import CONCRETE, PARAMS_FILE, WATER, _classes_of_cells, _walkway_bag  # noqa: E402
+from ros_helpers import node_process, unique_domain, wait_for_line
+from test_costmap_node import CONCRETE, PARAMS_FILE, WATER, _classes_of_cells, _walkway_bag
 
-from ganav_core.bags.io import read_messages  # noqa: E402
-from ganav_ros.nav_conversions import occupancy_grid_to_cost_grid  # noqa: E402
-from ganav_ros.replay import replay  # noqa: E402
+from ganav_core.bags.io import read_messages
+from ganav_ros.nav_conversions import occupancy_grid_to_cost_grid
+from ganav_ros.replay import replay
 
 
 def test_camera_to_costmap_through_both_nodes(tmp_path, monkeypatch):

@@ -9,10 +9,10 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import Peer, unique_domain, wait_for  # noqa: E402
+from ros_helpers import Peer, unique_domain, wait_for
 
-from ganav_core.inference import FAST_INPUT_SIZE  # noqa: E402
-from ganav_ros.launcher import Stack, stack_spec  # noqa: E402
+from ganav_core.inference import FAST_INPUT_SIZE
+from ganav_ros.launcher import Stack, stack_spec
 
 GLOBAL_TOPICS = {"/diagnostics", "/clock", "/rosout", "/parameter_events"}
 
@@ -33,7 +33,8 @@ def test_the_stack_under_a_namespace_drives_on_namespaced_topics_only():
                   echo=lines.append, domain_id=domain)
     got = {"cmd": [], "costmap": [], "groups": []}
     with Peer(domain) as peer:
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
         peer.node.create_subscription(TwistStamped, "/robot1/cmd_vel", got["cmd"].append, 10)
         peer.node.create_subscription(OccupancyGrid, "/robot1/ganav/costmap", got["costmap"].append, latched)
         peer.node.create_subscription(Image, "/robot1/ganav/groups", got["groups"].append, 10)

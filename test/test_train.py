@@ -1,11 +1,12 @@
 """Training: schedule, a tiny end-to-end run, exact resume, fine-tuning across groupings, DDP on gloo."""
 import json
 import math
+
 import pytest
 import torch
 import torch.multiprocessing as mp
-
 from fixtures import make_rugd_tree
+
 from ganav_core.checkpoint import load_checkpoint
 from ganav_core.config import load_config
 from ganav_core.errors import ConfigError, GanavError
@@ -49,7 +50,7 @@ def _tiny(tmp_path, **overrides):
 def test_tiny_run_writes_checkpoint_log_and_plot(tmp_path):
     cfg = _tiny(tmp_path, iterations=30, val_interval=15, model={"variant": "ganav-r16"})
     result = train(cfg, progress=False, log=lambda *_: None)
-    records = [json.loads(l) for l in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
+    records = [json.loads(row) for row in (tmp_path / "run" / "metrics.jsonl").read_text().splitlines()]
     losses = [r["loss"] for r in records if r["kind"] == "train"]
     assert len(losses) == 30 and sum(losses[-5:]) / 5 < 0.7 * sum(losses[:5]) / 5
     assert {"ce", "aux0", "aux1", "ga"} <= set(records[0]["loss_parts"])
@@ -129,5 +130,5 @@ def test_recipes_load_and_bad_keys_are_named(tmp_path):
     with pytest.raises(ConfigError, match=r"bad\.yaml: data\.dataset: 'kitti' is not allowed"):
         load_train_config(bad)
     bad.write_text("name: x\nmodel: {variant: ganav-r16}\n")
-    with pytest.raises(ConfigError, match="data.root: required"):
+    with pytest.raises(ConfigError, match=r"data\.root: required"):
         load_train_config(bad)

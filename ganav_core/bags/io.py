@@ -5,12 +5,13 @@ complete, so a failed or interrupted run leaves nothing half-written behind.
 """
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import shutil
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator
 
 from ..errors import GanavError
 from .messages import typestore
@@ -32,7 +33,7 @@ class BagWriter:
         self._connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
 
-    def __enter__(self) -> "BagWriter":
+    def __enter__(self) -> BagWriter:
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
 
@@ -66,10 +67,8 @@ class BagWriter:
             self._tmp.rename(self.path)
             self._staging.rmdir()
             return
-        try:
+        with contextlib.suppress(Exception):  # the original error matters, not this one
             writer.close()
-        except Exception:  # noqa: BLE001 - the original error matters, not this one
-            pass
         shutil.rmtree(self._staging, ignore_errors=True)
 
 

@@ -139,7 +139,8 @@ def make_bag(out: str | Path, config: MakeBagConfig, progress=None) -> BagReport
         for tick in range(ticks):
             stamp = BAG_START_NS + tick * schedule.tick_ns
             if schedule.goal_due(tick):
-                bag.write(TOPIC_GOAL, m.POSE_STAMPED, m.pose_stamped_msg(goal.x, goal.y, goal_z, goal.yaw, stamp), stamp)
+                goal_msg = m.pose_stamped_msg(goal.x, goal.y, goal_z, goal.yaw, stamp)
+                bag.write(TOPIC_GOAL, m.POSE_STAMPED, goal_msg, stamp)
             bag.write(TOPIC_ODOM, m.ODOMETRY, m.odometry_msg(session.odometry(), stamp), stamp)
             if schedule.camera_due(tick):
                 rgb, classes = session.camera_frame()
@@ -148,7 +149,8 @@ def make_bag(out: str | Path, config: MakeBagConfig, progress=None) -> BagReport
                     bag.write(image_topic, m.COMPRESSED_IMAGE, msg, stamp)
                 else:
                     bag.write(image_topic, m.IMAGE, m.image_msg(rgb, stamp, CAMERA_FRAME), stamp)
-                bag.write(TOPIC_CAMERA_INFO, m.CAMERA_INFO, m.camera_info_msg(session.intrinsics, stamp, CAMERA_FRAME), stamp)
+                info = m.camera_info_msg(session.intrinsics, stamp, CAMERA_FRAME)
+                bag.write(TOPIC_CAMERA_INFO, m.CAMERA_INFO, info, stamp)
                 groups = session.camera_groups(classes)
                 bag.write(TOPIC_GROUPS_GT, m.IMAGE, m.image_msg(groups, stamp, CAMERA_FRAME, "mono8"), stamp)
                 bag.write(TOPIC_CLASSES_GT, m.IMAGE, m.image_msg(classes, stamp, CAMERA_FRAME, "mono8"), stamp)

@@ -20,7 +20,8 @@ ODOMETRY = "nav_msgs/msg/Odometry"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 
 # PointField datatypes -> numpy
-_FIELD_DTYPES = {1: np.int8, 2: np.uint8, 3: np.int16, 4: np.uint16, 5: np.int32, 6: np.uint32, 7: np.float32, 8: np.float64}
+_FIELD_DTYPES = {1: np.int8, 2: np.uint8, 3: np.int16, 4: np.uint16, 5: np.int32, 6: np.uint32, 7: np.float32,
+                 8: np.float64}
 POINT_DTYPE = np.dtype({"names": ["x", "y", "z", "intensity", "ring"],
                         "formats": [np.float32, np.float32, np.float32, np.float32, np.uint16],
                         "offsets": [0, 4, 8, 12, 16], "itemsize": 20})
@@ -101,7 +102,8 @@ def pointcloud_msg(points: np.ndarray, stamp: int, frame_id: str):
 def _pose(t, position, quaternion):
     return t["geometry_msgs/msg/Pose"](
         position=t["geometry_msgs/msg/Point"](x=float(position[0]), y=float(position[1]), z=float(position[2])),
-        orientation=t["geometry_msgs/msg/Quaternion"](x=quaternion[0], y=quaternion[1], z=quaternion[2], w=quaternion[3]),
+        orientation=t["geometry_msgs/msg/Quaternion"](
+            x=quaternion[0], y=quaternion[1], z=quaternion[2], w=quaternion[3]),
     )
 
 

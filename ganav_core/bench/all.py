@@ -152,7 +152,7 @@ def gpu_model_part(variants: list[str], quick: bool) -> dict:
     for size in MODEL_SIZES:
         x = torch.randn(1, 3, *size, device=device, dtype=torch.half)
 
-        def call(model):
+        def call(model, x=x):
             with torch.inference_mode():
                 model(x)
             torch.cuda.synchronize()

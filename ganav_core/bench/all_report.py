@@ -1,6 +1,7 @@
 """The markdown report of `ganav bench all`: one section per part, the paper's figures beside ours."""
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import platform
@@ -26,10 +27,8 @@ def environment() -> dict:
     except ImportError:
         ort = "not installed"
     memory_gib = None
-    try:
+    with contextlib.suppress(ValueError, OSError, AttributeError):
         memory_gib = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2**30
-    except (ValueError, OSError, AttributeError):
-        pass
     cuda = torch.cuda.get_device_name(0) if torch.cuda.is_available() else None
     return {"cpu": cpu_model(), "cores": usable_cores(),
             "memory_gib": memory_gib, "os": f"{platform.system()} {platform.release()}",
@@ -100,7 +99,7 @@ def _segmentation_section(results: dict) -> list[str]:
     problem = _failed(seg)
     if problem:
         return lines + [problem, ""]
-    for name, part in seg["sizes"].items():
+    for _name, part in seg["sizes"].items():
         lines += [f"`Segmenter` (resize, normalise, network, bilinear upsampling, argmax) on {part['frame'][1]} x "
                   f"{part['frame'][0]} camera frames at network input {part['input_size'][0]} x "
                   f"{part['input_size'][1]}, {part['threads']} threads, every variant and backend interleaved.", ""]

@@ -20,9 +20,10 @@ import sys
 
 def _status_mib(key: str) -> float | None:
     try:
-        for line in open("/proc/self/status"):
-            if line.startswith(key + ":"):
-                return int(line.split()[1]) / 1024.0  # kB
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith(key + ":"):
+                    return int(line.split()[1]) / 1024.0  # kB
     except OSError:
         pass
     return None

@@ -99,8 +99,15 @@ def truth_grouping(args):
 
 
 def run(args) -> int:
-    from ..nav_bench.report import (format_markdown, format_outcomes, format_table, format_targets, summarise,
-                                    write_json, write_trajectory_pngs)
+    from ..nav_bench.report import (
+        format_markdown,
+        format_outcomes,
+        format_table,
+        format_targets,
+        summarise,
+        write_json,
+        write_trajectory_pngs,
+    )
     from ..nav_bench.runner import run_benchmark
 
     planners, specs, config, missing, truth = build_run_inputs(args)

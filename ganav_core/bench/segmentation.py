@@ -17,6 +17,7 @@ from ..groups.grouping import load_grouping
 from ..inference import Segmenter, shipped_input_size
 from ..model import VARIANTS, build_model
 
+
 def add_arguments(p) -> None:
     p.add_argument("--variant", nargs="+", default=list(VARIANTS), choices=VARIANTS, metavar="V")
     p.add_argument("--backend", nargs="+", default=["torch", "onnxruntime"], choices=["torch", "onnxruntime"])

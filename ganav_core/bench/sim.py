@@ -94,7 +94,8 @@ def run(args) -> int:
           f"median (p90) ms" + (f", {args.runs} passes" if args.runs > 1 else ""))
     print(f"{'scenario':<11}{'camera wall':>14}{'camera cpu':>14}{'lidar wall':>14}{'lidar cpu':>14}{'points':>9}")
     for r in rows:
-        cells = [f"{r[k]['median_ms']:.1f} ({r[k]['p90_ms']:.0f})" for k in ("camera_wall", "camera_cpu", "lidar_wall", "lidar_cpu")]
+        columns = ("camera_wall", "camera_cpu", "lidar_wall", "lidar_cpu")
+        cells = [f"{r[k]['median_ms']:.1f} ({r[k]['p90_ms']:.0f})" for k in columns]
         print(f"{r['scenario']:<11}" + "".join(f"{c:>14}" for c in cells) + f"{r['points_per_scan']:>9.0f}")
     if args.runs > 1:
         for r in rows:

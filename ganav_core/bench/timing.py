@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import statistics
 import time
-from typing import Callable
+from collections.abc import Callable
 
 
 def interleaved_rates(candidates: dict[str, Callable[[], object]], rounds: int, iterations: int,

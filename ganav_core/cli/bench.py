@@ -14,7 +14,8 @@ BENCHMARKS = {
     "costmap": "ms per costmap update: a 640x480 group mask plus a 30k-point scan into a 200x200 grid, one thread",
     "planner": "median replan time on a 200x200 costmap and the controller step time, one thread",
     "nav": "the paper's navigation table: closed-loop trials per scenario and planner (success, roughness, ...)",
-    "all": "every speed figure (model, segmentation, stack latency over DDS, costmap, planner, sim, replay) as one report",
+    "all": "every speed figure (model, segmentation, stack latency over DDS, costmap, planner, sim, replay) "
+           "as one report",
 }
 
 

@@ -30,5 +30,6 @@ def run(args) -> int:
     if height <= 0 or width <= 0:
         raise GanavError(f"--size: height and width must be positive, got {height} {width}")
     path = export_onnx(model, args.onnx, int(height), int(width))
-    print(f"wrote {path} ({model.cfg.variant}, input 1x3x{height}x{width}, output logits 1x{model.cfg.num_classes}x{height}x{width})")
+    print(f"wrote {path} ({model.cfg.variant}, input 1x3x{height}x{width}, "
+          f"output logits 1x{model.cfg.num_classes}x{height}x{width})")
     return 0

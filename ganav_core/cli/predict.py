@@ -9,7 +9,8 @@ def register(sub) -> None:
     p.add_argument("images", nargs="+", metavar="IMAGE")
     p.add_argument("--checkpoint", metavar="CK", help="checkpoint (default: the shipped one)")
     p.add_argument("--out", required=True, metavar="DIR")
-    p.add_argument("--size", nargs=2, type=int, metavar=("H", "W"), help="network input size (default: the checkpoint's)")
+    p.add_argument("--size", nargs=2, type=int, metavar=("H", "W"),
+                   help="network input size (default: the checkpoint's)")
     p.add_argument("--device", default="cpu")
     p.set_defaults(func=run)
 
@@ -30,7 +31,8 @@ def run(args) -> int:
         cv2.imwrite(str(out / f"{image_path.stem}_groups.png"), mask)
         blend = overlay(rgb, mask, segmenter.grouping, alpha=0.5)
         cv2.imwrite(str(out / f"{image_path.stem}_overlay.png"), cv2.cvtColor(blend, cv2.COLOR_RGB2BGR))
-        shares = ", ".join(f"{name} {100 * (mask == i).mean():.0f}%" for i, name in enumerate(segmenter.grouping.group_names)
+        shares = ", ".join(f"{name} {100 * (mask == i).mean():.0f}%" for i,
+                           name in enumerate(segmenter.grouping.group_names)
                            if (mask == i).any())
         print(f"{image_path}: {shares}")
     print(f"wrote {2 * len(args.images)} PNG files to {out}")

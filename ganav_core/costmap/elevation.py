@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import cv2
 import numpy as np
@@ -84,7 +85,7 @@ def filter_points(points: np.ndarray, base_T_lidar: np.ndarray, keep: PointFilte
 class ElevationStats:
     """Per-cell height statistics on window-shaped arrays (owned by the RollingWindow)."""
 
-    LAYERS = {"count": (np.float64, 0.0), "mean": (np.float64, 0.0), "m2": (np.float64, 0.0),
+    LAYERS: ClassVar[dict] = {"count": (np.float64, 0.0), "mean": (np.float64, 0.0), "m2": (np.float64, 0.0),
               "zmin": (np.float32, np.inf), "zmax": (np.float32, -np.inf), "elevation_stamp": (np.float64, -np.inf)}
 
     @staticmethod

@@ -18,8 +18,15 @@ from ..geometry import CameraModel, base_from_camera, base_from_lidar
 from ..grid import UNKNOWN, CostGrid
 from ..robots import RobotProfile, load_robot, load_robot_section
 from .config import CostmapConfig, TerrainCosts
-from .elevation import ElevationStats, PointFilter, ScanSummary, TerrainTerms, filter_points, terrain_terms, \
-    transform_points
+from .elevation import (
+    ElevationStats,
+    PointFilter,
+    ScanSummary,
+    TerrainTerms,
+    filter_points,
+    terrain_terms,
+    transform_points,
+)
 from .fusion import fuse
 from .semantic import NOT_SEEN, SemanticProjector
 from .window import RollingWindow

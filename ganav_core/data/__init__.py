@@ -1,9 +1,9 @@
 """Datasets (RUGD, RELLIS-3D, a folder of the user's own data), splits, transforms and loaders."""
 from .base import Frame, RawSample, SegmentationDataset, resolve_grouping  # noqa: F401
-from .folder import FolderDataset  # noqa: F401
+from .folder import FolderDataset
 from .labels import ColourTable, read_colour_label, read_id_label, read_image  # noqa: F401
 from .loader import SeededSampler, make_loader, seed_worker  # noqa: F401
-from .rellis import RellisDataset  # noqa: F401
+from .rellis import RellisDataset
 from .rugd import RUGD_COLOURS, RugdDataset, rugd_class_ids  # noqa: F401
 from .splits import RUGD_OFFICIAL_SPLITS, RUGD_SEQUENCES, FrameRef, read_split_file  # noqa: F401
 from .transforms import (  # noqa: F401

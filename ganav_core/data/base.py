@@ -10,8 +10,9 @@ augmentation from its own `numpy.random.Generator`, reproducible whatever the nu
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch

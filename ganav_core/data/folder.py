@@ -23,8 +23,9 @@ Splits: `all` (every image), or a list file by name or path.
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -122,7 +123,8 @@ class FolderDataset(SegmentationDataset):
 
     def _frame(self, name: str, split_file: Path | None) -> Frame:
         source = f" (listed in {split_file})" if split_file else ""
-        image = next((self.image_dir / f"{name}{s}" for s in IMAGE_SUFFIXES if (self.image_dir / f"{name}{s}").is_file()), None)
+        candidates = (self.image_dir / f"{name}{s}" for s in IMAGE_SUFFIXES)
+        image = next((path for path in candidates if path.is_file()), None)
         if image is None:
             raise GanavError(f"{self.image_dir / name}.png: image not found{source}")
         label = self.label_dir / f"{name}.png"

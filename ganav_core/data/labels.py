@@ -4,8 +4,8 @@ Every problem with a file (missing, unreadable, wrong kind, unknown colour) is a
 """
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import cv2
 import numpy as np
@@ -105,7 +105,7 @@ class ColourTable:
         self.slot_keys[slots] = packed
         self.slot_values[slots] = values
 
-    def with_values(self, values_lut: np.ndarray) -> "ColourTable":
+    def with_values(self, values_lut: np.ndarray) -> ColourTable:
         """The same colours mapped through a 256-entry table (e.g. class id -> group id)."""
         table = object.__new__(ColourTable)
         table.modulus, table.slot_keys = self.modulus, self.slot_keys

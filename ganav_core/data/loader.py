@@ -7,7 +7,7 @@ distributed run share one permutation and take disjoint slices of it (as Distrib
 from __future__ import annotations
 
 import random
-from typing import Iterator
+from collections.abc import Iterator
 
 import cv2
 import numpy as np

@@ -81,7 +81,8 @@ class RellisDataset(SegmentationDataset):
         if ref.sequence is None:
             raise GanavError(f"{split_file}: frame {ref.stem!r} has no sequence folder; write <sequence>/{ref.stem}")
         image_dir, label_dir = self._dirs(ref.sequence)
-        image = next((image_dir / f"{ref.stem}{s}" for s in IMAGE_SUFFIXES if (image_dir / f"{ref.stem}{s}").is_file()), None)
+        candidates = (image_dir / f"{ref.stem}{s}" for s in IMAGE_SUFFIXES)
+        image = next((path for path in candidates if path.is_file()), None)
         if image is None:
             raise GanavError(f"{image_dir / ref.stem}.jpg: image not found{source}")
         label = label_dir / f"{ref.stem}.png"

@@ -24,7 +24,8 @@ IMAGE_DIR = "RUGD_frames-with-annotations"
 LABEL_DIR = "RUGD_annotations"
 
 # Colour -> class id (void -> RUGD_VOID_ID, which the grouping sends to a group or to ignore).
-RUGD_COLOURS = ColourTable([c.rgb for c in RUGD_CLASSES] + [RUGD_VOID_RGB], [c.id for c in RUGD_CLASSES] + [RUGD_VOID_ID])
+RUGD_COLOURS = ColourTable([c.rgb for c in RUGD_CLASSES] + [RUGD_VOID_RGB],
+                           [c.id for c in RUGD_CLASSES] + [RUGD_VOID_ID])
 
 
 def rugd_class_ids(label_rgb: np.ndarray, where: str | Path = "label") -> np.ndarray:

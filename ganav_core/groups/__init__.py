@@ -1,4 +1,15 @@
 """Terrain groups, dataset class tables and robot-specific groupings."""
+from .grouping import (  # noqa: F401
+    DATASET_CLASSES,
+    RUGD_VOID_ID,
+    STANDARD_PALETTE,
+    Grouping,
+    build_grouping,
+    colorize,
+    grouping_names,
+    load_grouping,
+    overlay,
+)
 from .tables import (  # noqa: F401
     GROUP_NAMES,
     GROUPS,
@@ -13,15 +24,4 @@ from .tables import (  # noqa: F401
     RUGD_VOID_RGB,
     DatasetClass,
     TerrainGroup,
-)
-from .grouping import (  # noqa: F401,E402
-    DATASET_CLASSES,
-    RUGD_VOID_ID,
-    STANDARD_PALETTE,
-    Grouping,
-    build_grouping,
-    colorize,
-    grouping_names,
-    load_grouping,
-    overlay,
 )

@@ -16,9 +16,10 @@ exist, and every group needs a class: anything else is a GanavError naming the c
 from __future__ import annotations
 
 import difflib
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -107,7 +108,7 @@ class Grouping:
     def __hash__(self) -> int:
         return hash(self._key())
 
-    def difference(self, other: "Grouping") -> str | None:
+    def difference(self, other: Grouping) -> str | None:
         """A one-line description of the first way `other` differs from this grouping, or None."""
         if self.group_names != other.group_names:
             return (f"groups {', '.join(self.group_names)} of {self.name} vs "
@@ -123,7 +124,7 @@ class Grouping:
             return f"class tables of {self.name} and {other.name} differ"
         return None
 
-    def check_same(self, other: "Grouping", what: str = "checkpoint") -> None:
+    def check_same(self, other: Grouping, what: str = "checkpoint") -> None:
         """Raise a GanavError saying how `other` differs, e.g. a checkpoint trained on another grouping."""
         diff = self.difference(other)
         if diff is not None:
@@ -142,7 +143,7 @@ class Grouping:
         }
 
     @classmethod
-    def from_metadata(cls, data: Mapping[str, Any]) -> "Grouping":
+    def from_metadata(cls, data: Mapping[str, Any]) -> Grouping:
         try:
             classes = tuple((int(cid), str(name)) for cid, name in data["classes"])
             grouping = cls(
@@ -276,7 +277,8 @@ def load_grouping(name_or_path: str | Path) -> Grouping:
         path = params_dir() / "groups" / f"{name_or_path}.yaml"
         if not path.is_file():
             raise GanavError(
-                f"grouping {name_or_path!r} not found in {path.parent}; available: {', '.join(grouping_names()) or 'none'}"
+                f"grouping {name_or_path!r} not found in {path.parent}; "
+                f"available: {', '.join(grouping_names()) or 'none'}"
             )
     document = read_yaml(path)
     where = str(path)

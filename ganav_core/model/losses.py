@@ -47,7 +47,8 @@ def ga_loss(diagonal: torch.Tensor, labels: torch.Tensor, ignore_index: int = IG
     return ((per_pixel * weight).sum(dim=(0, 2, 3)) / weight.sum()).sum()
 
 
-def combined_loss(output: TrainOutput, labels: torch.Tensor, cfg: LossConfig = LossConfig()) -> tuple[torch.Tensor, dict[str, float]]:
+def combined_loss(output: TrainOutput, labels: torch.Tensor,
+                  cfg: LossConfig = LossConfig()) -> tuple[torch.Tensor, dict[str, float]]:
     """main CE + 0.4 x each aux CE + GA loss (where the head has attention). Returns (total, parts)."""
     parts: dict[str, torch.Tensor] = {"ce": segmentation_ce(output.logits, labels, cfg.ignore_index) * cfg.main_weight}
     for i, aux in enumerate(output.aux_logits):

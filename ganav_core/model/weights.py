@@ -12,8 +12,8 @@ A file whose keys or shapes do not fit is rejected with a GanavError naming the 
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Mapping
 
 import torch
 from torch import nn
@@ -38,7 +38,8 @@ def read_state_dict(path: str | Path) -> dict[str, torch.Tensor]:
         else:
             data = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # corrupt or foreign file: one line, not a traceback
-        raise GanavError(f"{path}: cannot read weights ({type(exc).__name__}: {str(exc).splitlines()[0][:160]})") from exc
+        first_line = str(exc).splitlines()[0][:160]
+        raise GanavError(f"{path}: cannot read weights ({type(exc).__name__}: {first_line})") from exc
     for wrapper in ("state_dict", "model", "module"):
         if isinstance(data, Mapping) and wrapper in data and isinstance(data[wrapper], Mapping):
             data = data[wrapper]

@@ -11,5 +11,18 @@ from .config import ELEVATION, GANAV, OUTCOMES, PLANNER_LABELS, PLANNERS, SEGFOR
 from .loop import TrialResult, run_trial
 from .runner import BenchmarkRun, SegmenterSpec, run_benchmark
 
-__all__ = ["BenchmarkRun", "ELEVATION", "GANAV", "OUTCOMES", "PLANNER_LABELS", "PLANNERS", "SEGFORMER", "SegmenterSpec",
-           "TRUTH", "TrialConfig", "TrialResult", "run_benchmark", "run_trial"]
+__all__ = [
+           "ELEVATION",
+           "GANAV",
+           "OUTCOMES",
+           "PLANNERS",
+           "PLANNER_LABELS",
+           "SEGFORMER",
+           "TRUTH",
+           "BenchmarkRun",
+           "SegmenterSpec",
+           "TrialConfig",
+           "TrialResult",
+           "run_benchmark",
+           "run_trial",
+]

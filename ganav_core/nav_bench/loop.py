@@ -17,11 +17,11 @@ from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 
-from ..costmap import Costmap, CostmapConfig
 from ..config import load_config_file
+from ..costmap import Costmap, CostmapConfig
 from ..errors import GanavError
-from ..paths import params_dir
 from ..groups import GROUP_NAMES, Grouping
+from ..paths import params_dir
 from ..planner import Navigator, load_planner_config
 from ..robots import load_robot
 from ..sim.expert import expert_route, route_point
@@ -30,8 +30,20 @@ from ..sim.scenarios import make_world
 from ..sim.session import SimSession
 from ..sim.transforms import Pose2D
 from ..sim.world import groups_from_classes
-from .config import (COLLISION, ELEVATION, NO_PATH, PLANNERS, REACHED, SEGMENTING, STOPPED_SHORT, STUCK, TIMEOUT,
-                     TRUTH, WATER, TrialConfig)
+from .config import (
+    COLLISION,
+    ELEVATION,
+    NO_PATH,
+    PLANNERS,
+    REACHED,
+    SEGMENTING,
+    STOPPED_SHORT,
+    STUCK,
+    TIMEOUT,
+    TRUTH,
+    WATER,
+    TrialConfig,
+)
 
 PHYSICS_HZ = 50
 

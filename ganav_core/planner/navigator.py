@@ -115,7 +115,8 @@ class Navigator:
         self.costmap, self.costmap_time, self._pgrid = grid, float(now), None
 
     def set_odometry(self, x: float, y: float, yaw: float, v: float, w: float, now: float) -> None:
-        self.pose, self.velocity, self.odometry_time = (float(x), float(y), float(yaw)), (float(v), float(w)), float(now)
+        self.pose, self.velocity = (float(x), float(y), float(yaw)), (float(v), float(w))
+        self.odometry_time = float(now)
 
     def set_goal(self, x: float, y: float, now: float) -> bool:
         """True for a new goal (which clears 'goal reached' and the old plan); a re-sent goal changes

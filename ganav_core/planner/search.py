@@ -155,7 +155,8 @@ def plan_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) -> P
         goal = nearest_cell(reachable, goal, config.goal_snap_radius / res)
         if goal is None:
             return Plan(GOAL_BLOCKED, goal_in_window=True,
-                        detail=f"the goal is blocked and no reachable free cell lies within {config.goal_snap_radius} m")
+                        detail="the goal is blocked and no reachable free cell lies within "
+                               f"{config.goal_snap_radius} m")
         moved = True
     elif in_window and not reachable[goal]:
         border = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])

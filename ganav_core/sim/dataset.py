@@ -133,14 +133,16 @@ def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width
                 fov = float(rng.choice([60.0, 70.0, 70.0, 80.0]))
                 key = fov
                 if key not in renderers:
-                    renderers[key] = CameraRenderer(world, CameraSpec(width=width, height=height, horizontal_fov_deg=fov))
+                    spec = CameraSpec(width=width, height=height, horizontal_fov_deg=fov)
+                    renderers[key] = CameraRenderer(world, spec)
                 renderer = renderers[key]
                 renderer.mount = mount
                 pose = _pick_pose(world, rng, profile.footprint_half_x, profile.footprint_half_y)
                 rgb, classes = renderer.render(pose)
                 name = f"{scenario}_{frame:05d}.png"
                 cv2.imwrite(str(tmp / FRAMES_DIR / scenario / name), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-                cv2.imwrite(str(tmp / LABELS_DIR / scenario / name), cv2.cvtColor(colour_labels(classes), cv2.COLOR_RGB2BGR))
+                label_bgr = cv2.cvtColor(colour_labels(classes), cv2.COLOR_RGB2BGR)
+                cv2.imwrite(str(tmp / LABELS_DIR / scenario / name), label_bgr)
                 counts += np.bincount(classes.ravel(), minlength=256)
                 done += 1
                 if progress is not None:

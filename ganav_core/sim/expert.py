@@ -88,10 +88,11 @@ def expert_route(world: World, profile: RobotProfile, start: Pose2D | None = Non
     x0, y0 = world.origin
 
     def cell(p: Pose2D):
-        return (int(np.clip((p.y - y0) / res, 0, costs.shape[0] - 1)), int(np.clip((p.x - x0) / res, 0, costs.shape[1] - 1)))
+        row = int(np.clip((p.y - y0) / res, 0, costs.shape[0] - 1))
+        return row, int(np.clip((p.x - x0) / res, 0, costs.shape[1] - 1))
 
     s_cell, g_cell = cell(start), cell(goal)
-    for name, c in (("start", s_cell), ("goal", g_cell)):
+    for _name, c in (("start", s_cell), ("goal", g_cell)):
         if not np.isfinite(costs[c]):
             costs[c] = 1.0  # the robot is already there; let the search leave the cell
     mcp = MCP_Geometric(costs, fully_connected=True, sampling=(res, res))

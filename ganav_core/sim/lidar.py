@@ -11,10 +11,11 @@ import math
 
 import numpy as np
 
+from ..geometry import invert_rigid, rigid, rotation_rpy
 from ..robots import LidarMount, LidarSpec
 from .appearance import REFLECTIVITY
 from .raycast import TerrainCaster, intersect, normals, primitives_of
-from .transforms import Pose3D, apply_transform, invert, rotate_columns, rotation_rpy, transform
+from .transforms import Pose3D, apply_transform, rotate_columns
 from .world import WATER, World
 
 LIDAR_FRAME = "lidar"
@@ -23,7 +24,7 @@ LIDAR_FRAME = "lidar"
 def base_to_lidar(mount: LidarMount) -> np.ndarray:
     """4x4 transform of the lidar frame in base_link."""
     rotation = rotation_rpy(math.radians(mount.roll_deg), math.radians(mount.pitch_deg), math.radians(mount.yaw_deg))
-    return transform(rotation, [mount.x, mount.y, mount.z])
+    return rigid(rotation, [mount.x, mount.y, mount.z])
 
 
 def lidar_pose(robot_pose: Pose3D, mount: LidarMount) -> np.ndarray:
@@ -120,7 +121,7 @@ class Lidar:
         if len(prims) == 0:
             return
         spec = self.spec
-        inv = invert(pose)
+        inv = invert_rigid(pose)
         centres = apply_transform(inv, np.stack([prims.cx, prims.cy, prims.bz], 1))
         x, y, z = centres[:, 0], centres[:, 1], centres[:, 2]
         dist = np.sqrt(x * x + y * y + z * z)

@@ -16,12 +16,14 @@ sees the same candidates, tests and updates, in the same order, as a sweep primi
 """
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
 
+from ..geometry import invert_rigid
 from .raycast import ELLIPSOID, VCYL, Primitives, ellipsoid_hits, horizontal_cylinder_hits, vertical_cylinder_hits
-from .transforms import apply_transform, invert, rotate_columns
+from .transforms import apply_transform, rotate_columns
 
 BLOCK = 8
 # A block centre ray passing farther than this from a primitive's bounding sphere (grown by the
@@ -64,7 +66,7 @@ class ObstaclePass:
         if len(prims) == 0:
             return
         k = self.k
-        inv = invert(pose)
+        inv = invert_rigid(pose)
         centres = apply_transform(inv, np.stack([prims.cx, prims.cy, prims.bz], 1))
         x, y, z = centres[:, 0], centres[:, 1], centres[:, 2]
         bound = prims.bound
@@ -135,7 +137,7 @@ class ObstaclePass:
         by_place = by_block[np.argsort(place, kind="stable")]
         bounds = np.concatenate([[0], np.cumsum(np.bincount(place))])
         kinds = self.params["kind"]
-        for r0, r1 in zip(bounds[:-1], bounds[1:]):
+        for r0, r1 in itertools.pairwise(bounds):
             pairs = by_place[r0:r1]  # at most one per block
             b = block[pairs]
             ids = order[rank[pairs]]

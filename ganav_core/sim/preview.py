@@ -59,7 +59,8 @@ def top_down_map(world: World, path: np.ndarray | None = None, pixels_per_m: flo
         else:
             radius = obs.crown_radius[i] if obs.kind_name(i) == "tree" else obs.radius[i]
             cv2.circle(image, px(obs.x[i], obs.y[i]), max(1, int(radius * pixels_per_m)), colour, 1, cv2.LINE_AA)
-            cv2.circle(image, px(obs.x[i], obs.y[i]), max(1, int(obs.radius[i] * pixels_per_m)), colour, -1, cv2.LINE_AA)
+            cv2.circle(image, px(obs.x[i], obs.y[i]), max(1, int(obs.radius[i] * pixels_per_m)), colour, -1,
+                       cv2.LINE_AA)
     if path is not None and len(path) > 1:
         pts = np.array([px(x, y) for x, y in path], np.int32).reshape(-1, 1, 2)
         cv2.polylines(image, [pts], False, (255, 255, 255), 5, cv2.LINE_AA)

@@ -32,7 +32,7 @@ class OdometryNoise:
         return any(v > 0 for v in (self.linear_scale_std, self.angular_scale_std, self.linear_std, self.angular_std))
 
     @staticmethod
-    def from_mapping(data) -> "OdometryNoise":
+    def from_mapping(data) -> OdometryNoise:
         return load_config(OdometryNoise, data, where="odometry_noise")
 
 

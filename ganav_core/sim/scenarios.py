@@ -16,11 +16,27 @@ import numpy as np
 from ..errors import GanavError
 from .appearance import random_look
 from .layout import (
-    C, Canvas, add_bumps, add_bush, add_log, add_pole, add_pond, add_rock, add_tree, border_trees,
-    curved_route, paint_patches, rasterise_route, scatter, smoothstep, symmetry, taken_circles,
+    C,
+    Canvas,
+    add_bumps,
+    add_bush,
+    add_log,
+    add_pole,
+    add_pond,
+    add_rock,
+    add_tree,
+    border_trees,
+    curved_route,
+    paint_patches,
+    rasterise_route,
+    scatter,
+    smoothstep,
+    symmetry,
+    taken_circles,
 )
 from .transforms import Pose2D
 from .world import SCENARIOS, Obstacles, World
+
 WORLD_SIZE = 60.0
 RESOLUTION = 0.05
 
@@ -123,7 +139,8 @@ def _trail(canvas: Canvas, start, goal):
     canvas.height = np.where(route.distance < half + 0.6, _flatten(canvas, route, half + 0.6), canvas.height)
     canvas.height[trail] -= 0.04
     canvas.classes[trail] = C["dirt"]
-    canvas.classes[(route.distance >= half) & (route.distance < half + 0.35) & (canvas.classes == C["grass"])] = C["mulch"]
+    strip = (route.distance >= half) & (route.distance < half + 0.35)
+    canvas.classes[strip & (canvas.classes == C["grass"])] = C["mulch"]
     _forest(canvas, route.distance, min_route=half + 1.0, trees=110, bushes=60, rocks=15, logs=7)
     return route.points
 
@@ -159,7 +176,8 @@ def _dirt_road(canvas: Canvas, start, goal):
 
 def _off_road(canvas: Canvas, start, goal):
     paint_patches(canvas, [(C["dirt"], 0.2, 4.0), (C["rock-bed"], 0.2, 5.0), (C["mulch"], 0.08, 3.0),
-                           (C["sand"], 0.08, 5.0), (C["gravel"], 0.05, 2.0)], protect=np.zeros(canvas.classes.shape, bool))
+                           (C["sand"], 0.08, 5.0), (C["gravel"], 0.05, 2.0)],
+                  protect=np.zeros(canvas.classes.shape, bool))
     add_bumps(canvas, canvas.classes == C["rock-bed"], 0.18, 0.4)
     add_bumps(canvas, canvas.classes != C["rock-bed"], 0.05, 0.6)
     _shortcut_pond(canvas, start, goal, None, (3.5, 6.0), clearance=0.0)
@@ -264,7 +282,8 @@ def _finish(canvas: Canvas, scenario: str, seed: int, start, goal, route_points)
     tints = np.array([r.pop("tint", np.ones(3)) for r in rows]).reshape(-1, 3)
     world = World(
         scenario=scenario, seed=seed, resolution=canvas.resolution, origin=(0.0, 0.0),
-        class_map=classes, height_map=height, obstacles=Obstacles.from_rows([]), start=Pose2D(float(sx), float(sy), start_yaw),
+        class_map=classes, height_map=height, obstacles=Obstacles.from_rows([]),
+        start=Pose2D(float(sx), float(sy), start_yaw),
         goal=Pose2D(float(gx), float(gy), goal_yaw), look=look, water_level=canvas.water_level, route=route,
         ground_shade=shade,
     )

@@ -19,7 +19,7 @@ class SensorSchedule:
 
     @classmethod
     def for_robot(cls, profile: RobotProfile, camera: CameraSpec | None = None,
-                  physics_rate: int = PHYSICS_RATE_HZ) -> "SensorSchedule":
+                  physics_rate: int = PHYSICS_RATE_HZ) -> SensorSchedule:
         camera = camera or profile.camera
         lidar_every = max(1, int(round(physics_rate / profile.lidar.rate_hz)))
         return cls(physics_rate, max(1, int(round(physics_rate / camera.rate_hz))), lidar_every,

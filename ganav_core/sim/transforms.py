@@ -9,7 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import BODY_FROM_OPTICAL, invert_rigid as invert, rigid as transform, rotation_rpy  # noqa: F401
+from ..geometry import BODY_FROM_OPTICAL, rigid, rotation_rpy
 
 # Shared with the costmap: one definition of the optical frame and of the basic transforms.
 R_BODY_OPTICAL = BODY_FROM_OPTICAL
@@ -38,7 +38,8 @@ def apply_transform(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
     p = np.asarray(points, np.float64)
     out = np.empty(p.shape)
     for row in range(3):
-        out[..., row] = matrix[row, 0] * p[..., 0] + matrix[row, 1] * p[..., 1] + matrix[row, 2] * p[..., 2] + matrix[row, 3]
+        out[..., row] = (matrix[row, 0] * p[..., 0] + matrix[row, 1] * p[..., 1] + matrix[row, 2] * p[..., 2]
+                         + matrix[row, 3])
     return out
 
 
@@ -99,7 +100,7 @@ class Pose3D:
         return np.array([self.x, self.y, self.z])
 
     def matrix(self) -> np.ndarray:
-        return transform(self.rotation, self.position)
+        return rigid(self.rotation, self.position)
 
 
 @dataclass(frozen=True)

@@ -59,7 +59,7 @@ class Obstacles:
     FIELDS = ("kind", "class_id", "x", "y", "z", "radius", "height", "length", "yaw", "crown_radius", "crown_base")
 
     @staticmethod
-    def from_rows(rows: list[dict], tints: np.ndarray | None = None) -> "Obstacles":
+    def from_rows(rows: list[dict], tints: np.ndarray | None = None) -> Obstacles:
         n = len(rows)
         data = {}
         for name in Obstacles.FIELDS:

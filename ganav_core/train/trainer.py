@@ -121,7 +121,8 @@ def _train(cfg: TrainConfig, resume: bool, ddp: _Distributed, device: torch.devi
     model_cfg = replace(cfg.model, num_classes=grouping.num_groups)
     model = build_model(model_cfg)
     if cfg.encoder_weights:
-        log(f"encoder weights from {cfg.encoder_weights} ({load_encoder_weights(model.backbone, cfg.encoder_weights)} naming)")
+        naming = load_encoder_weights(model.backbone, cfg.encoder_weights)
+        log(f"encoder weights from {cfg.encoder_weights} ({naming} naming)")
     if cfg.init_checkpoint and not resume:
         init_from_checkpoint(model, cfg.init_checkpoint, grouping, log)
     model.to(device).train()
@@ -129,7 +130,8 @@ def _train(cfg: TrainConfig, resume: bool, ddp: _Distributed, device: torch.devi
     if ddp.active:
         if device.type == "cuda":
             net = torch.nn.SyncBatchNorm.convert_sync_batchnorm(net)
-        net = torch.nn.parallel.DistributedDataParallel(net, device_ids=[device.index] if device.type == "cuda" else None)
+        device_ids = [device.index] if device.type == "cuda" else None
+        net = torch.nn.parallel.DistributedDataParallel(net, device_ids=device_ids)
     optimizer = torch.optim.SGD(model.parameters(), lr=cfg.optim.lr, momentum=cfg.optim.momentum,
                                 weight_decay=cfg.optim.weight_decay)
     use_amp = cfg.amp and device.type == "cuda"
