@@ -12,7 +12,6 @@ import numpy as np
 
 LETHAL = 100
 UNKNOWN = -1
-FREE = 0
 
 
 @dataclass

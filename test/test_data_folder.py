@@ -35,7 +35,7 @@ palette:
 """
 
 
-def make_folder(root, yaml_text, labels, nested=False):
+def make_folder(root, yaml_text, labels):
     """labels: {name: HxW ids or HxWx3 colours}; images are random."""
     rng = np.random.default_rng(1)
     (root / "images").mkdir(parents=True)

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 import math
-import shutil
 import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -173,9 +172,3 @@ def make_bag(out: str | Path, config: MakeBagConfig, progress=None) -> BagReport
     report.seconds = time.perf_counter() - started
     return report
 
-
-def remove_bag(path: Path) -> None:
-    """Delete a bag folder that `ganav bag make` wrote (refuses anything else)."""
-    if bag_origin(path) is None:
-        raise GanavError(f"{path} is not a bag; not removing it")
-    shutil.rmtree(path)

@@ -39,10 +39,6 @@ class SemanticProjector:
             raise ValueError(f"mask is {mask.shape[1]}x{mask.shape[0]}, the camera {cam.width}x{cam.height}")
 
     # -- flat ground plane ------------------------------------------------------------------------
-    def grid_to_image(self, window: WindowGeometry, odom_T_base: np.ndarray) -> np.ndarray:
-        """3x3 homography from window (col, row, 1) to pixels, through base_link's ground plane."""
-        return self.ground_to_image @ self._ground_from_cell(window, odom_T_base)
-
     def _ground_from_cell(self, window: WindowGeometry, odom_T_base: np.ndarray) -> np.ndarray:
         # A base_link ground point (X, Y, 0) lands at odom xy = R[:2, :2] (X, Y) + t[:2]; invert that affine.
         odom_from_ground = np.array([[odom_T_base[0, 0], odom_T_base[0, 1], odom_T_base[0, 3]],

@@ -5,7 +5,7 @@ from .labels import ColourTable, read_colour_label, read_id_label, read_image  #
 from .loader import SeededSampler, make_loader, seed_worker  # noqa: F401
 from .rellis import RellisDataset
 from .rugd import RUGD_COLOURS, RugdDataset, rugd_class_ids  # noqa: F401
-from .splits import RUGD_OFFICIAL_SPLITS, RUGD_SEQUENCES, FrameRef, read_split_file  # noqa: F401
+from .splits import RUGD_OFFICIAL_SPLITS, FrameRef, read_split_file  # noqa: F401
 from .transforms import (  # noqa: F401
     MEAN_RGB,
     STD_RGB,

@@ -22,7 +22,6 @@ RUGD_OFFICIAL_SPLITS: dict[str, tuple[str, ...]] = {
     "val": ("park-8", "trail-5"),
     "test": ("creek", "park-1", "trail-7", "trail-13"),
 }
-RUGD_SEQUENCES: tuple[str, ...] = tuple(sorted(s for seqs in RUGD_OFFICIAL_SPLITS.values() for s in seqs))
 
 # Sub-folders of the raw RELLIS-3D layout that the flattened layout (and frame names) leave out.
 RELLIS_CAMERA_DIRS = ("pylon_camera_node", "pylon_camera_node_label_id")

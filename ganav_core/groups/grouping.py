@@ -90,10 +90,6 @@ class Grouping:
         """Group id of a class (IGNORE_INDEX when the grouping ignores it)."""
         return self.class_groups[self._class_index(class_name)]
 
-    def classes_of(self, group: int | str) -> list[str]:
-        gid = self.group_names.index(group) if isinstance(group, str) else group
-        return [name for (_, name), g in zip(self.classes, self.class_groups) if g == gid]
-
     def apply(self, class_ids: np.ndarray) -> np.ndarray:
         """Class-id label (uint8) -> group-id label (uint8), one table lookup."""
         return self.lut[class_ids]

@@ -12,7 +12,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..config import load_config
 from ..robots import RobotProfile
 from .transforms import Pose2D, Pose3D, wrap_angle
 from .world import KIND_ID, WATER, World
@@ -30,10 +29,6 @@ class OdometryNoise:
     @property
     def enabled(self) -> bool:
         return any(v > 0 for v in (self.linear_scale_std, self.angular_scale_std, self.linear_std, self.angular_std))
-
-    @staticmethod
-    def from_mapping(data) -> OdometryNoise:
-        return load_config(OdometryNoise, data, where="odometry_noise")
 
 
 @dataclass(frozen=True)
@@ -102,7 +97,6 @@ class RobotSimulator:
         self.w = 0.0
         self.time = 0.0
         self.events: list[SimEvent] = []
-        self.in_collision = False
         self.in_water = False
         self._touching: set[int] = set()
         self.noise = odometry_noise
@@ -178,10 +172,8 @@ class RobotSimulator:
                 kind = self.world.obstacles.kind_name(index)
                 new_events.append(SimEvent(self.time, "collision", x, y, f"{kind} {index}"))
             self._touching |= hits
-            self.in_collision = True
             self.v = self.w = 0.0
         else:
-            self.in_collision = False
             self.x, self.y, self.yaw = x, y, yaw
             self.z, self.roll, self.pitch = self._attitude(x, y, yaw)
         if self._touching:

@@ -9,18 +9,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..geometry import BODY_FROM_OPTICAL, rigid, rotation_rpy
-
-# Shared with the costmap: one definition of the optical frame and of the basic transforms.
-R_BODY_OPTICAL = BODY_FROM_OPTICAL
-
-
-def rpy_from_rotation(rotation: np.ndarray) -> tuple[float, float, float]:
-    """Inverse of `rotation_rpy` (pitch within +-90 degrees)."""
-    pitch = math.asin(max(-1.0, min(1.0, -float(rotation[2, 0]))))
-    roll = math.atan2(float(rotation[2, 1]), float(rotation[2, 2]))
-    yaw = math.atan2(float(rotation[1, 0]), float(rotation[0, 0]))
-    return roll, pitch, yaw
+from ..geometry import rigid, rotation_rpy
 
 
 def rotate_columns(rotation: np.ndarray, vectors: np.ndarray, dtype=np.float32) -> np.ndarray:

@@ -156,15 +156,6 @@ class World:
         row = np.clip(row, 0, rows - 1).astype(np.int32)
         return row * np.int32(cols) + col, inside
 
-    def cell_index(self, x, y):
-        """(row, col, inside) integer cell indices of points (nearest cell, `inside` marks the grid)."""
-        x0, y0 = self.origin
-        col = np.floor((np.asarray(x) - x0) / self.resolution).astype(np.int64)
-        row = np.floor((np.asarray(y) - y0) / self.resolution).astype(np.int64)
-        rows, cols = self.shape
-        inside = (row >= 0) & (row < rows) & (col >= 0) & (col < cols)
-        return row, col, inside
-
     def class_at(self, x, y) -> np.ndarray:
         """RUGD class ids at world points (vectorised); 255 outside the map. The renderer uses the same lookup."""
         flat, inside = self.flat_cell(x, y)
@@ -175,9 +166,6 @@ class World:
         """Ground height at world points (bilinear between cell centres, clamped at the edges)."""
         return bilinear(self.height_map, (np.asarray(x) - self.origin[0]) / self.resolution - 0.5,
                         (np.asarray(y) - self.origin[1]) / self.resolution - 0.5)
-
-    def groups_at(self, x, y) -> np.ndarray:
-        return groups_from_classes(self.class_at(x, y))
 
     @functools.cached_property
     def ground_texture(self) -> np.ndarray:
