@@ -12,7 +12,8 @@ from ..errors import ConfigError
 from ..grid import LETHAL, UNKNOWN
 from ..groups import GROUP_NAMES, IGNORE_INDEX
 
-# The defaults of the issue; groupings with other names (rugd_4: navigable, water) are covered too.
+# Cost per terrain group (0 free .. 100 lethal, -1 unknown); groupings with other names (rugd_4: navigable,
+# water) are covered too.
 DEFAULT_GROUP_COSTS = {"background": UNKNOWN, "smooth": 0, "rough": 20, "bumpy": 50, "forbidden": LETHAL,
                        "obstacle": LETHAL, "navigable": 10, "water": LETHAL}
 
