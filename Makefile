@@ -2,7 +2,7 @@
 PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
-# CPU wheel from local disk here; GPU users: see README "Installing on a GPU machine".
+# CPU wheel from local disk here; GPU users: README "Installing", GPU machine.
 TORCH_SPEC ?= torch==2.13.0
 # DDS never leaves this host; each job gets its own domain.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST

@@ -226,7 +226,7 @@ def test_the_parameter_file_loads_and_matches_the_defaults():
 
 
 # The shipped checkpoint scores 75.3 on the sample bag (trail, JPEG frames) at its 480 x 640 input, 74.5
-# on the worst 24 of the 30 frames; 62.0 at 240 x 320 (README), which this floor would catch.
+# on the worst 24 of the 30 frames; 62.0 at 240 x 320 (docs/segmentation.md), which this floor would catch.
 ACCURACY_FLOOR_MIOU = 68.0
 
 

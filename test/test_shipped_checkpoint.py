@@ -1,6 +1,6 @@
 """The shipped checkpoint: its metadata, and a floor on a small held-out synthetic set (CI-sized).
 
-The full figure (README) comes from `ganav eval` on 200 held-out frames; here 8 frames of worlds the
+The full figure (docs/training.md) comes from `ganav eval` on 200 held-out frames; here 8 frames of worlds the
 training never saw (seeds 9100+) must still clear a floor well under it.
 """
 import json
@@ -20,9 +20,9 @@ FLOOR_MIOU = 60.0
 def test_shipped_checkpoint_metadata():
     ck = load_checkpoint(SHIPPED_CHECKPOINT)
     assert ck.model_config.variant == "ganav-r16" and ck.meta["input_size"] == [480, 640]
-    # rugd_6 with void ignored (undefined ground) and packed dirt smooth (README "The shipped checkpoint")
+    # rugd_6 with void ignored (undefined ground) and packed dirt smooth (docs/training.md, the shipped checkpoint)
     assert ck.meta["grouping"]["name"] == "rugd_6_sim_dirt_smooth"
-    assert ck.meta["recipe"]["name"] == "synthetic_r16_dirt_smooth_640"  # stage 3 (README)
+    assert ck.meta["recipe"]["name"] == "synthetic_r16_dirt_smooth_640"  # stage 3 (docs/training.md)
     assert all(v.dtype == torch.float16 for v in ck.state_dict.values() if v.is_floating_point())
 
 

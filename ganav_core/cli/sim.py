@@ -1,4 +1,4 @@
-"""`ganav sim dataset|preview`: synthetic training data in the RUGD layout, and README pictures."""
+"""`ganav sim dataset|preview`: synthetic training data in the RUGD layout, and documentation pictures."""
 from __future__ import annotations
 
 import json
