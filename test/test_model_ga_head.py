@@ -7,7 +7,7 @@ import torch
 
 from ganav_core.errors import GanavError
 from ganav_core.model import ModelConfig, build_model, ga_loss
-from ganav_core.model.ga_head import GAHead, GroupAttention
+from ganav_core.model.ga_head import GAHead, GroupAttention, LinearFusionHead, MultiScaleFusion
 
 
 def _convs(module):
@@ -157,3 +157,25 @@ def test_more_heads_than_channels_is_rejected():
 
     with pytest.raises(ConfigError, match="cannot hold 12 attention heads"):
         ModelConfig(variant="ganav-r8", num_classes=12, head_channels=8)
+
+
+def test_the_ga_and_linear_heads_share_one_multi_scale_fusion_under_the_same_names():
+    ga = build_model(variant="ganav-r8", aux_heads=False).decode_head
+    linear = build_model(variant="ganav-linear", aux_heads=False).decode_head
+    assert isinstance(ga, MultiScaleFusion) and isinstance(linear, LinearFusionHead)
+
+    def fusion(head):
+        return {k: v for k, v in head.state_dict().items() if k.startswith(("stage_convs.", "fuse."))}
+
+    # Top-level names, as the checkpoints hold them: stage_convs.{i}.{0 conv, 1 BN}, fuse.{0, 1}.
+    assert list(fusion(ga)) == list(fusion(linear)) and "stage_convs.3.1.running_mean" in fusion(ga)
+    assert "fuse.0.weight" in fusion(ga)
+    linear.load_state_dict(fusion(ga), strict=False)
+    features = [torch.randn(1, c, 32 // 2 ** i, 48 // 2 ** i) for i, c in enumerate((32, 64, 160, 256))]
+    ga.eval()
+    linear.eval()
+    with torch.no_grad():
+        fused = ga.fuse_stages(features)
+        assert fused.shape == (1, 384, 16, 24)  # the 1/8 stage of ganav-r8 and ganav-linear
+        assert torch.equal(fused, linear.fuse_stages(features))
+        assert torch.equal(linear(features)[0], linear.classifier(fused))

@@ -16,6 +16,8 @@ from ganav_core.groups import RUGD_CLASS_ID
 from ganav_core.robots import CameraMount, CameraSpec, LidarMount, LidarSpec
 from ganav_core.sim.camera import CameraRenderer, camera_intrinsics, camera_pose
 from ganav_core.sim.lidar import Lidar, lidar_pose
+from ganav_core.sim.obstacle_pass import centres_in_sensor_frame
+from ganav_core.sim.raycast import primitives_of
 from ganav_core.sim.transforms import Pose3D
 
 SKY = RUGD_CLASS_ID["sky"]
@@ -182,3 +184,15 @@ def test_a_pole_hides_the_ground_behind_it_in_the_depth_order():
     assert np.all(column[20:60] == RUGD_CLASS_ID["pole"])
     assert np.all(renderer.range_image[20:60, 80] < 4.1)
     assert np.all(column[66:] != RUGD_CLASS_ID["pole"]) and np.all(renderer.range_image[66:, 80] < 3.9)
+
+
+def test_obstacle_centres_come_into_the_sensor_frame_as_the_inverse_pose_puts_them():
+    world = make_test_world(obstacles=[pole(20.0, 31.0, 0.2), tree(12.0, 25.0, 0.4)])
+    prims = primitives_of(world)
+    world_from_sensor = Pose3D(10.0, 30.0, 1.5, 0.1, -0.2, 0.8).matrix()
+    seen = centres_in_sensor_frame(prims, world_from_sensor)
+    centres = np.stack([prims.cx, prims.cy, prims.bz, np.ones(len(prims))], 0)
+    expected = (np.linalg.inv(world_from_sensor) @ centres)[:3]
+    assert np.allclose(np.stack([seen.x, seen.y, seen.z]), expected, atol=1e-9)
+    assert np.allclose(seen.dist, np.linalg.norm(expected, axis=0))
+    assert np.allclose(seen.sensor_from_world @ world_from_sensor, np.eye(4))

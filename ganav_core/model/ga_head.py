@@ -85,16 +85,33 @@ class GroupAttention(nn.Module):
         return out, diagonal
 
 
-class GAHead(nn.Module):
+class MultiScaleFusion(nn.Module):
+    """Steps 1-2 above, shared by the GA head and `ganav-linear`: each stage 1x1 conv -> `channels`, BN, ReLU,
+    bilinear resize to the bottleneck stage's size, concat, 1x1 conv -> `channels`, BN, ReLU.
+
+    A base class rather than a submodule: `stage_convs` and `fuse` stay top-level in each head, so the
+    state_dict names (`decode_head.stage_convs.{i}`, `decode_head.fuse`) match the checkpoints.
+    """
+
+    def __init__(self, in_channels: tuple[int, ...], bottleneck_stage: int, channels: int) -> None:
+        super().__init__()
+        self.bottleneck_stage = bottleneck_stage
+        self.stage_convs = nn.ModuleList(ConvBNReLU(c, channels, 1) for c in in_channels)
+        self.fuse = ConvBNReLU(channels * len(in_channels), channels, 1)
+
+    def fuse_stages(self, features: list[torch.Tensor]) -> torch.Tensor:
+        """(B, channels, h, w) at the bottleneck stage's resolution."""
+        size = tuple(features[self.bottleneck_stage].shape[-2:])
+        return self.fuse(torch.cat([resize(conv(f), size) for conv, f in zip(self.stage_convs, features)], dim=1))
+
+
+class GAHead(MultiScaleFusion):
     """GA-Nav decode head with the bottleneck at stage `bottleneck_stage` (1: 1/8, 2: 1/16, 3: 1/32)."""
 
     def __init__(self, in_channels: tuple[int, ...], num_classes: int, bottleneck_stage: int,
                  channels: int = 384, attention_heads: int | None = None, attention_out: int = 64,
                  max_tokens_per_axis: int = 256, dropout: float = 0.1) -> None:
-        super().__init__()
-        self.bottleneck_stage = bottleneck_stage
-        self.stage_convs = nn.ModuleList(ConvBNReLU(c, channels, 1) for c in in_channels)
-        self.fuse = ConvBNReLU(channels * len(in_channels), channels, 1)
+        super().__init__(in_channels, bottleneck_stage, channels)
         self.attention = GroupAttention(channels, attention_heads or num_classes, max_tokens_per_axis)
         self.attention_proj = ConvBNReLU(self.attention.inner_channels, attention_out, 1)
         self.merge = ConvBNReLU(channels + attention_out, channels, 3)
@@ -102,26 +119,20 @@ class GAHead(nn.Module):
         self.classifier = nn.Conv2d(channels, num_classes, 1)
 
     def forward(self, features: list[torch.Tensor], with_diagonal: bool = False):
-        size = tuple(features[self.bottleneck_stage].shape[-2:])
-        x = self.fuse(torch.cat([resize(conv(f), size) for conv, f in zip(self.stage_convs, features)], dim=1))
+        x = self.fuse_stages(features)
         attended, diagonal = self.attention(x, with_diagonal)
         x = self.merge(torch.cat([x, self.attention_proj(attended)], dim=1))
         return self.classifier(self.dropout(x)), diagonal
 
 
-class LinearFusionHead(nn.Module):
+class LinearFusionHead(MultiScaleFusion):
     """`ganav-linear`, the paper's ablation: the GA head's multi-scale concat and 1x1 fusion, no attention."""
 
     def __init__(self, in_channels: tuple[int, ...], num_classes: int, bottleneck_stage: int = 1,
                  channels: int = 384, dropout: float = 0.1) -> None:
-        super().__init__()
-        self.bottleneck_stage = bottleneck_stage
-        self.stage_convs = nn.ModuleList(ConvBNReLU(c, channels, 1) for c in in_channels)
-        self.fuse = ConvBNReLU(channels * len(in_channels), channels, 1)
+        super().__init__(in_channels, bottleneck_stage, channels)
         self.dropout = nn.Dropout2d(dropout)
         self.classifier = nn.Conv2d(channels, num_classes, 1)
 
     def forward(self, features: list[torch.Tensor], with_diagonal: bool = False):
-        size = tuple(features[self.bottleneck_stage].shape[-2:])
-        x = self.fuse(torch.cat([resize(conv(f), size) for conv, f in zip(self.stage_convs, features)], dim=1))
-        return self.classifier(self.dropout(x)), None
+        return self.classifier(self.dropout(self.fuse_stages(features))), None

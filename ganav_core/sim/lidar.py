@@ -11,11 +11,12 @@ import math
 
 import numpy as np
 
-from ..geometry import invert_rigid, rigid, rotation_rpy
+from ..geometry import rigid, rotation_rpy
 from ..robots import LidarMount, LidarSpec
 from .appearance import REFLECTIVITY
+from .obstacle_pass import centres_in_sensor_frame
 from .raycast import TerrainCaster, intersect, normals, primitives_of
-from .transforms import Pose3D, apply_transform, rotate_columns
+from .transforms import Pose3D, rotate_columns
 from .world import WATER, World
 
 LIDAR_FRAME = "lidar"
@@ -60,10 +61,6 @@ class Lidar:
                                     refinements=2)
         self.prims = primitives_of(world)
         self.last_classes = np.zeros(0, np.uint8)  # RUGD class of each point of the last scan
-
-    @property
-    def rays_per_scan(self) -> int:
-        return self._dirs.shape[1]
 
     def scan(self, robot_pose: Pose3D) -> np.ndarray:
         return self.scan_from(lidar_pose(robot_pose, self.mount))
@@ -121,10 +118,7 @@ class Lidar:
         if len(prims) == 0:
             return
         spec = self.spec
-        inv = invert_rigid(pose)
-        centres = apply_transform(inv, np.stack([prims.cx, prims.cy, prims.bz], 1))
-        x, y, z = centres[:, 0], centres[:, 1], centres[:, 2]
-        dist = np.sqrt(x * x + y * y + z * z)
+        _, x, y, z, dist = centres_in_sensor_frame(prims, pose)
         bound = prims.bound
         horizontal = np.hypot(x, y)
         reach = np.arcsin(np.clip(bound / np.maximum(dist, 1e-9), 0.0, 1.0))

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -30,6 +31,25 @@ BLOCK = 8
 # block's size) cannot meet the inflated primitive, float32 rounding included (a generous margin).
 _CULL_MARGIN_M, _CULL_MARGIN_REL = 0.1, 0.02
 _DENSE_AREA = 512  # boxes of more blocks than this are culled as dense masks
+
+
+class SensorFrameCentres(NamedTuple):
+    """The primitives' bounding-sphere centres seen from a sensor: x, y, z in the sensor frame, and distance."""
+
+    sensor_from_world: np.ndarray  # 4x4, the inverse of the sensor's pose
+    x: np.ndarray
+    y: np.ndarray
+    z: np.ndarray
+    dist: np.ndarray
+
+
+def centres_in_sensor_frame(prims: Primitives, world_from_sensor: np.ndarray) -> SensorFrameCentres:
+    """Bounding-sphere centres of `prims` in the frame of a sensor at `world_from_sensor` (4x4), for culling;
+    shared by this pass and the LiDAR's."""
+    sensor_from_world = invert_rigid(world_from_sensor)
+    centres = apply_transform(sensor_from_world, np.stack([prims.cx, prims.cy, prims.bz], 1))
+    x, y, z = centres[:, 0], centres[:, 1], centres[:, 2]
+    return SensorFrameCentres(sensor_from_world, x, y, z, np.sqrt(x * x + y * y + z * z))
 
 
 class ObstaclePass:
@@ -66,11 +86,8 @@ class ObstaclePass:
         if len(prims) == 0:
             return
         k = self.k
-        inv = invert_rigid(pose)
-        centres = apply_transform(inv, np.stack([prims.cx, prims.cy, prims.bz], 1))
-        x, y, z = centres[:, 0], centres[:, 1], centres[:, 2]
+        inv, x, y, z, dist = centres_in_sensor_frame(prims, pose)
         bound = prims.bound
-        dist = np.sqrt(x * x + y * y + z * z)
         candidates = (z > -bound) & (dist - bound < self.far)
         u0, u1 = _extent(x, z, bound, k.fx, k.cx, k.width)
         v0, v1 = _extent(y, z, bound, k.fy, k.cy, k.height)
