@@ -6,8 +6,8 @@ Nodes, `ganav-ros launch`, `replay` and `record` run with the DDS settings the u
 unset do they pick LOCALHOST (drivers on the same computer are still found) and say so. The
 domain is never chosen for the user: unset means ROS's own default, 0.
 
-Self-contained jobs (the demo, the benchmarks) are different: they must never reach another
-computer, so they force localhost discovery and a domain of their own (`pinned_environment`).
+Self-contained jobs (the demo, the benchmarks, the tests) are different: they must never reach
+another computer, so they force localhost discovery and a domain of their own (`pinned_environment`).
 
 Everything here works on a plain mapping, so tests check the rules without touching DDS, and the
 process environment is changed only by `apply`, before rclpy creates its first context.
@@ -23,7 +23,6 @@ from ganav_core.paths import params_dir
 
 DDS_VARIABLES = ("ROS_DOMAIN_ID", "ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_STATIC_PEERS", "RMW_IMPLEMENTATION",
                  "FASTRTPS_DEFAULT_PROFILES_FILE")
-DISCOVERY_RANGES = ("SYSTEM_DEFAULT", "OFF", "LOCALHOST", "SUBNET")
 DEFAULT_RMW = "rmw_fastrtps_cpp"  # ROS 2 Jazzy's default
 DEMO_DOMAIN_ID = 57  # the demo's and the Makefile's domain where the user chose none
 
@@ -87,19 +86,35 @@ def user_environment(env: Mapping[str, str], default_profile: bool = False,
     return add, _settings(merged, tuple(add))
 
 
-def pinned_environment(env: Mapping[str, str], domain_id: int | None = None,
-                       default_profile: bool = True) -> tuple[dict[str, str], DdsSettings]:
+def pinned_environment(env: Mapping[str, str], domain_id: int | None = None, default_profile: bool = True,
+                       default_domain: int = DEMO_DOMAIN_ID,
+                       default_rmw: str | None = None) -> tuple[dict[str, str], DdsSettings]:
     """For the demo, benchmarks and tests: localhost discovery always, and a domain of their own
-    (`domain_id`, else the one already set, else DEMO_DOMAIN_ID), the shipped profile unless one is set."""
+    (`domain_id`, else the one already set, else `default_domain`), the shipped profile unless one is
+    set, and `default_rmw` (if given) where no RMW is set."""
     add = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     if domain_id is not None:
         add["ROS_DOMAIN_ID"] = str(domain_id)
     elif not env.get("ROS_DOMAIN_ID"):
-        add["ROS_DOMAIN_ID"] = str(DEMO_DOMAIN_ID)
+        add["ROS_DOMAIN_ID"] = str(default_domain)
+    if default_rmw and not env.get("RMW_IMPLEMENTATION"):
+        add["RMW_IMPLEMENTATION"] = default_rmw
     if default_profile and not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
         add["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(large_frames_profile())
     merged = {**env, **add}
     return add, _settings(merged, tuple(k for k in add if not env.get(k)))
+
+
+def profile_environment(env: Mapping[str, str], with_profile: bool) -> dict[str, str]:
+    """A copy of `env` with the shipped profile (replacing any other), or with no profile file at all
+    (an empty variable would make Fast DDS report an unreadable file): the two set-ups a benchmark or
+    test compares."""
+    out = dict(env)
+    if with_profile:
+        out["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(large_frames_profile())
+    else:
+        out.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
+    return out
 
 
 def apply(add: Mapping[str, str], environ: MutableMapping[str, str] | None = None) -> None:
@@ -115,8 +130,9 @@ def prepare_node_environment(default_profile: bool = False) -> DdsSettings:
     return settings
 
 
-def pin_to_localhost(domain_id: int | None = None, default_profile: bool = True) -> DdsSettings:
-    """The demo's and the benchmarks' start: localhost discovery in a domain of their own."""
-    add, settings = pinned_environment(os.environ, domain_id, default_profile)
+def pin_to_localhost(domain_id: int | None = None, default_profile: bool = True,
+                     default_domain: int = DEMO_DOMAIN_ID, default_rmw: str | None = None) -> DdsSettings:
+    """The demo's, the benchmarks' and the test run's start: localhost discovery in a domain of their own."""
+    add, settings = pinned_environment(os.environ, domain_id, default_profile, default_domain, default_rmw)
     apply(add)
     return settings

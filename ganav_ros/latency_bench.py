@@ -48,7 +48,7 @@ from ganav_core.bench.latency_figures import COUNTERS, loss_figures, merge_phase
 from ganav_core.errors import GanavError
 from ganav_core.paths import params_dir
 
-from .dds import DEMO_DOMAIN_ID, large_frames_profile, pin_to_localhost
+from .dds import DEMO_DOMAIN_ID, pin_to_localhost, profile_environment
 
 STAMP = struct.Struct("<iI")  # builtin_interfaces/Time right after the 4-byte CDR encapsulation header
 PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
@@ -389,14 +389,8 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
 
 
 def configuration_env(profile: str, base: dict[str, str] | None = None) -> dict[str, str]:
-    """The environment of one run: the shipped profile, or no profile file at all (an empty
-    variable would make Fast DDS report an unreadable file)."""
-    env = dict(os.environ if base is None else base)
-    if profile == "with":
-        env[PROFILE_VARIABLE] = str(large_frames_profile())
-    else:
-        env.pop(PROFILE_VARIABLE, None)
-    return env
+    """The environment of one run ("with" or "without" the shipped profile: `dds.profile_environment`)."""
+    return profile_environment(os.environ if base is None else base, profile == "with")
 
 
 def run_configuration(camera_name: str, profile: str, cfg: StackBenchConfig, domain: int) -> dict:

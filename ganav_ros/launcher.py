@@ -21,9 +21,6 @@ from typing import Any
 from .dds import DdsSettings, pin_to_localhost, user_environment
 from .stack import NodeDescription, stack_nodes
 
-# The name the demo and the benchmarks know a node description by.
-NodeSpec = NodeDescription
-
 
 def stack_spec(robot: str = "jackal", sim: str | None = None, seed: int = 1,
                extra_files: Iterable[str | Path] | None = None,

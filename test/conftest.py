@@ -3,14 +3,13 @@ import os
 
 import pytest
 
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", "73")
-os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-# Large frames over shared memory, as `ganav-ros launch` and the demo run (unless the user set a profile).
-_PROFILE = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "params", "dds",
-                        "fastdds_large_frames.xml")
-if os.path.isfile(_PROFILE):
-    os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE", _PROFILE)
+from ganav_ros.dds import DEFAULT_RMW, large_frames_profile, pin_to_localhost  # imports neither rclpy nor torch
+
+TEST_DOMAIN_ID = 73  # the run's domain where none is set
+# Localhost discovery, and large frames over shared memory as `ganav-ros launch` and the demo run (unless the
+# user set a profile), on Fast DDS, which that profile configures.
+pin_to_localhost(default_profile=large_frames_profile().is_file(), default_domain=TEST_DOMAIN_ID,
+                 default_rmw=DEFAULT_RMW)
 # Keep CPU tests predictable on the 2-core machines.
 os.environ.setdefault("OMP_NUM_THREADS", "2")
 

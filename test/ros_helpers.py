@@ -10,6 +10,8 @@ import sys
 import threading
 import time
 
+from ganav_ros.dds import DEFAULT_RMW, apply, pinned_environment
+
 _counter = itertools.count()
 
 
@@ -18,11 +20,20 @@ def unique_domain() -> int:
     return 1 + (os.getpid() * 7 + next(_counter) * 13) % 100
 
 
+def pinned(domain: int) -> dict[str, str]:
+    """The variables that put a test's nodes on localhost discovery in `domain` (ganav_ros.dds's rule)."""
+    return pinned_environment(os.environ, domain, default_profile=False)[0]
+
+
 def ros_env(domain: int) -> dict[str, str]:
-    env = dict(os.environ)
-    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(domain),
-               RMW_IMPLEMENTATION="rmw_fastrtps_cpp", PYTHONUNBUFFERED="1")
-    return env
+    """The environment of a node subprocess: pinned to `domain`, on Fast DDS (which the profile configures)."""
+    return {**os.environ, **pinned(domain), "RMW_IMPLEMENTATION": DEFAULT_RMW, "PYTHONUNBUFFERED": "1"}
+
+
+def pin_domain(monkeypatch, domain: int) -> None:
+    """Pin this test process (and the nodes it starts in-process) to `domain` for one test."""
+    for key, value in pinned(domain).items():
+        monkeypatch.setenv(key, value)
 
 
 @contextlib.contextmanager
@@ -49,8 +60,7 @@ class Peer:
     """An rclpy node in its own context on `domain`, spun in a background thread."""
 
     def __init__(self, domain: int, name: str = "test_peer") -> None:
-        os.environ["ROS_DOMAIN_ID"] = str(domain)
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        apply(pinned(domain))
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
 

@@ -9,7 +9,15 @@ import sys
 
 import pytest
 
-from ganav_ros.dds import DDS_VARIABLES, DEMO_DOMAIN_ID, large_frames_profile, pinned_environment, user_environment
+from ganav_ros.dds import (
+    DDS_VARIABLES,
+    DEFAULT_RMW,
+    DEMO_DOMAIN_ID,
+    large_frames_profile,
+    pinned_environment,
+    profile_environment,
+    user_environment,
+)
 
 USER = {"ROS_DOMAIN_ID": "12", "ROS_AUTOMATIC_DISCOVERY_RANGE": "SUBNET", "ROS_STATIC_PEERS": "192.0.2.7",
         "RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp", "FASTRTPS_DEFAULT_PROFILES_FILE": "/opt/robot/dds.xml"}
@@ -64,6 +72,35 @@ def test_our_own_jobs_always_pin_discovery_to_this_host():
     assert add["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(large_frames_profile())
     add, _ = pinned_environment(USER, domain_id=42)
     assert add["ROS_DOMAIN_ID"] == "42"
+
+
+def test_a_pinned_job_may_name_its_own_default_domain_and_rmw():
+    add, settings = pinned_environment({}, default_domain=73, default_rmw=DEFAULT_RMW)
+    assert add["ROS_DOMAIN_ID"] == "73" and add["RMW_IMPLEMENTATION"] == DEFAULT_RMW
+    assert settings.rmw == DEFAULT_RMW and "RMW_IMPLEMENTATION" in settings.chosen
+    # What is set stays: the domain and the RMW are defaults only, discovery is LOCALHOST regardless.
+    add, settings = pinned_environment(USER, default_domain=73, default_rmw=DEFAULT_RMW)
+    assert add == {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"} and settings.rmw == "rmw_cyclonedds_cpp"
+    assert pinned_environment({}, 42, default_domain=73)[0]["ROS_DOMAIN_ID"] == "42"
+    assert "RMW_IMPLEMENTATION" not in pinned_environment({})[0]  # the demo leaves the RMW to ROS
+
+
+def test_the_test_run_itself_is_pinned_to_this_host_before_rclpy():
+    # test/conftest.py: pin_to_localhost in the test run's domain, Fast DDS where no RMW was given.
+    assert os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    assert os.environ["ROS_DOMAIN_ID"] and os.environ["RMW_IMPLEMENTATION"]
+    assert pinned_environment(os.environ, default_domain=73, default_rmw=DEFAULT_RMW,
+                              default_profile=large_frames_profile().is_file())[0] == {
+        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+
+
+def test_a_comparison_runs_with_the_shipped_profile_or_with_none():
+    with_it = profile_environment(USER, with_profile=True)
+    assert with_it["FASTRTPS_DEFAULT_PROFILES_FILE"] == str(large_frames_profile())  # replaces the user's
+    without = profile_environment(USER, with_profile=False)
+    assert "FASTRTPS_DEFAULT_PROFILES_FILE" not in without  # absent, not empty
+    assert without == {k: v for k, v in USER.items() if k != "FASTRTPS_DEFAULT_PROFILES_FILE"}
+    assert USER["FASTRTPS_DEFAULT_PROFILES_FILE"] == "/opt/robot/dds.xml"  # a copy: the given mapping is unchanged
 
 
 def test_the_makefile_and_ci_pin_localhost_and_a_domain():

@@ -187,14 +187,13 @@ def _worker(argv: list[str]) -> int:
 
 
 def _env(profile: bool) -> dict[str, str]:
-    env = dict(os.environ)
-    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", ROS_DOMAIN_ID=str(DOMAIN),
-               RMW_IMPLEMENTATION="rmw_fastrtps_cpp", PYTHONUNBUFFERED="1")
+    from ganav_ros.dds import pinned_environment, profile_environment
+
+    add, _ = pinned_environment(os.environ, DOMAIN, default_profile=False)
+    env = profile_environment({**os.environ, **add}, with_profile=profile)
+    # Fast DDS whatever the run's RMW: the profile under test is its.
+    env.update(RMW_IMPLEMENTATION="rmw_fastrtps_cpp", PYTHONUNBUFFERED="1")
     env.pop("RMW_FASTRTPS_PUBLICATION_MODE", None)
-    if profile:
-        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(PROFILE)
-    else:
-        env.pop("FASTRTPS_DEFAULT_PROFILES_FILE", None)
     return env
 
 

@@ -6,7 +6,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import unique_domain
+from ros_helpers import pin_domain, unique_domain
 
 from ganav_core.bags.io import read_messages
 from ganav_core.errors import GanavError
@@ -18,7 +18,7 @@ SAMPLE_BAG = Path(__file__).resolve().parents[1] / "bags" / "sample_trail"
 
 @pytest.fixture(autouse=True)
 def own_domain(monkeypatch):
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(unique_domain()))
+    pin_domain(monkeypatch, unique_domain())
 
 
 def _copy_as_sqlite(src: Path, dst: Path, topics: set[str]) -> None:

@@ -8,7 +8,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import Peer, lines_until, node_process, unique_domain, wait_for, wait_for_line
+from ros_helpers import Peer, lines_until, node_process, pin_domain, unique_domain, wait_for, wait_for_line
 
 from ganav_core.bags.io import read_messages
 from ganav_core.checkpoint import save_checkpoint
@@ -32,7 +32,7 @@ def checkpoint(tmp_path_factory):
 
 def test_replayed_bag_gives_one_mask_per_frame_equal_to_the_segmenter(checkpoint, tmp_path, monkeypatch):
     domain = unique_domain()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    pin_domain(monkeypatch, domain)
     from ganav_ros.replay import replay
 
     params = {"checkpoint": str(checkpoint), "compressed": True, "backend": "onnxruntime", "threads": 1,
@@ -239,7 +239,7 @@ def test_shipped_checkpoint_on_the_sample_bag_clears_the_accuracy_floor(tmp_path
     from ganav_core.metrics import SegmentationMetric
 
     domain = unique_domain()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    pin_domain(monkeypatch, domain)
     from ganav_ros.replay import replay
 
     with node_process("ganav_ros.segmentation_node", {"compressed": True, "threads": 2}, domain) as proc:

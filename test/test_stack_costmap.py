@@ -6,7 +6,7 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import node_process, unique_domain, wait_for_line
+from ros_helpers import node_process, pin_domain, unique_domain, wait_for_line
 from test_costmap_node import CONCRETE, PARAMS_FILE, WATER, _classes_of_cells, _walkway_bag
 
 from ganav_core.bags.io import read_messages
@@ -19,7 +19,7 @@ def test_camera_to_costmap_through_both_nodes(tmp_path, monkeypatch):
     # (docs/benchmarks.md), which would test the transport, not the two nodes.
     world, pose = _walkway_bag(tmp_path / "walkway", seconds=3.0, images=True, compressed=True)
     domain = unique_domain()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    pin_domain(monkeypatch, domain)
     seg = node_process("ganav_ros.segmentation_node", {"threads": 1, "compressed": True}, domain)
     cost = node_process("ganav_ros.costmap_node", {}, domain, ["--ros-args", "--params-file", str(PARAMS_FILE)])
     with seg as seg_proc, cost as cost_proc:
