@@ -172,3 +172,19 @@ def horizon_line(camera: CameraModel, base_T_camera: np.ndarray) -> np.ndarray:
     # A pixel ray d = R K^-1 (u, v, 1) is horizontal when d_z = 0: the third row of R K^-1.
     line = base_T_camera[2, :3] @ np.linalg.inv(camera.K)
     return line / max(np.linalg.norm(line[:2]), 1e-12)
+
+
+def path_length(points) -> float:
+    """Length of a polyline of (N, D) points: the sum of its segment lengths; 0 below two points."""
+    points = np.asarray(points, float)
+    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum()) if len(points) > 1 else 0.0
+
+
+def arc_lengths(points) -> np.ndarray:
+    """(N,) distance along a polyline of (N, D) points to each point: 0 at the first, then the running
+    sum of the segment lengths (whose last value may differ from `path_length`'s pairwise sum in the
+    last bits)."""
+    points = np.asarray(points, float)
+    if len(points) == 0:
+        return np.zeros(0)
+    return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])

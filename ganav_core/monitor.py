@@ -1,13 +1,24 @@
 """Per-node health figures for /diagnostics: rate, latencies, drops, bad inputs by kind, input age.
 
-Pure Python so it is tested without ROS; nodes turn `snapshot()` into a DiagnosticStatus.
+Pure Python so it is tested without ROS; nodes turn `snapshot()` into a DiagnosticStatus at a
+`DiagnosticLevel`.
 """
 from __future__ import annotations
 
 import time
 from collections import Counter, deque
+from enum import IntEnum
 
 import numpy as np
+
+
+class DiagnosticLevel(IntEnum):
+    """diagnostic_msgs/DiagnosticStatus levels: the message's `level` byte."""
+
+    OK = 0
+    WARN = 1
+    ERROR = 2
+    STALE = 3
 
 
 class LatencyWindow:

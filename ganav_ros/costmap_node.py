@@ -30,11 +30,11 @@ from ganav_core.costmap import (
     SensorAssociator,
 )
 from ganav_core.geometry import pose_matrix
-from ganav_core.monitor import LatencyWindow, StreamHealth
+from ganav_core.monitor import DiagnosticLevel, LatencyWindow, StreamHealth
 
 from . import conversions
 from .cloud_conversions import camera_info_to_model, pointcloud2_to_array
-from .diagnostics import WARN, make_diagnostics, status_level
+from .diagnostics import make_diagnostics, status_level
 from .nav_conversions import cost_grid_to_occupancy_grid, odometry_to_state
 from .node_configs import CostmapNodeConfig
 from .node_runtime import run_node
@@ -225,12 +225,12 @@ class CostmapNode(Node):
         bad = snap["bad_messages"]
         level, message = status_level(snap, self.cfg.stale_after, bad - self._bad_reported)
         self._bad_reported = bad
-        if level < WARN:
+        if level < DiagnosticLevel.WARN:
             for kind in ("mask", "scan"):
                 age = snap.get(f"{kind}_age_s")
                 if age is None or age > self.cfg.stale_after:
-                    level, message = WARN, (f"no {kind} integrated yet" if age is None else
-                                            f"no {kind} integrated for {age:.1f} s")
+                    level = DiagnosticLevel.WARN
+                    message = f"no {kind} integrated yet" if age is None else f"no {kind} integrated for {age:.1f} s"
                     break
         self._diag_pub.publish(make_diagnostics(self.get_clock().now().to_msg(), "ganav/costmap_node",
                                                 "costmap", level, message, snap))

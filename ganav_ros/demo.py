@@ -130,6 +130,7 @@ def run_demo(out: str | Path = "out/demo", scenario: str = "walkway", seed: int 
              goal_fraction: float = 0.5, sim_time_limit: float = 240.0, wall_time_limit: float = 900.0,
              checkpoint: str | None = None, echo=print) -> DemoSummary:
     from ganav_core.inference import FAST_INPUT_SIZE
+    from ganav_core.planner.states import NavigatorState
 
     from .dds import pin_to_localhost
 
@@ -155,7 +156,7 @@ def run_demo(out: str | Path = "out/demo", scenario: str = "walkway", seed: int 
         def finished() -> bool:
             t = watcher.trajectory
             elapsed = t[-1][0] - t[0][0] if len(t) > 1 else 0.0
-            return watcher.state in ("goal_reached", "no_path") or elapsed > sim_time_limit
+            return watcher.state in (NavigatorState.GOAL_REACHED, NavigatorState.NO_PATH) or elapsed > sim_time_limit
         dead, code = stack.run(until=finished, timeout=wall_time_limit)
     finally:
         stack.stop()
@@ -174,12 +175,13 @@ def _quiet_echo(line: str, echo) -> None:
 
 
 def _fill_summary(summary: DemoSummary, watcher: _Watcher, out: Path) -> None:
+    from ganav_core.planner.states import NavigatorState
     from ganav_core.sim.nav_metrics import path_length, trajectory_selection
     from ganav_core.sim.scenarios import make_world
 
     traj = np.asarray(watcher.trajectory, float).reshape(-1, 3)
     world = make_world(summary.scenario, summary.seed)
-    summary.reached = watcher.state == "goal_reached"
+    summary.reached = watcher.state == NavigatorState.GOAL_REACHED
     summary.outcome = watcher.state or "no planner state"
     if len(traj) > 1:
         summary.sim_time_s = float(traj[-1, 0] - traj[0, 0])

@@ -1,21 +1,21 @@
 """StreamHealth snapshots -> diagnostic_msgs/DiagnosticArray."""
 from __future__ import annotations
 
-OK, WARN, ERROR, STALE = 0, 1, 2, 3
+from ganav_core.monitor import DiagnosticLevel
 
 
-def status_level(snapshot: dict, stale_after_s: float, new_bad: int) -> tuple[int, str]:
+def status_level(snapshot: dict, stale_after_s: float, new_bad: int) -> tuple[DiagnosticLevel, str]:
     age = snapshot.get("input_age_s")
     if age is None:
-        return WARN, "waiting for input"
+        return DiagnosticLevel.WARN, "waiting for input"
     if age > stale_after_s:
-        return STALE, f"no input for {age:.1f} s"
+        return DiagnosticLevel.STALE, f"no input for {age:.1f} s"
     if new_bad:
-        return WARN, f"{new_bad} malformed messages dropped since the last report"
-    return OK, f"{snapshot['rate_hz']:.1f} Hz"
+        return DiagnosticLevel.WARN, f"{new_bad} malformed messages dropped since the last report"
+    return DiagnosticLevel.OK, f"{snapshot['rate_hz']:.1f} Hz"
 
 
-def make_diagnostics(stamp, name: str, hardware_id: str, level: int, message: str, values: dict):
+def make_diagnostics(stamp, name: str, hardware_id: str, level: DiagnosticLevel, message: str, values: dict):
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
     status = DiagnosticStatus(level=bytes([level]), name=name, message=message, hardware_id=hardware_id)

@@ -29,24 +29,13 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Empty
 
-from ganav_core.monitor import StreamHealth
-from ganav_core.planner import Navigator
-from ganav_core.planner.navigator import (
-    CANCELLED,
-    CONTROL_ERROR,
-    GOAL_REACHED,
-    IDLE,
-    MOVING,
-    NO_PATH,
-    STALE_COSTMAP,
-    STALE_ODOMETRY,
-    WAITING,
-    IdleCommands,
-)
+from ganav_core.monitor import DiagnosticLevel, StreamHealth
+from ganav_core.planner import Navigator, NavigatorState
+from ganav_core.planner.navigator import IDLE, MOVING, IdleCommands
 from ganav_core.robots import load_command_spec, load_robot
 
 from .conversions import BadMessage
-from .diagnostics import ERROR, OK, STALE, WARN, make_diagnostics
+from .diagnostics import make_diagnostics
 from .nav_conversions import (
     command_type_name,
     command_type_warnings,
@@ -61,8 +50,11 @@ from .params import NODE_OPTIONS, configure
 
 __all__ = ["PLANNER_PREFIX", "PlannerNode", "PlannerNodeConfig", "effective_planner_config", "main"]
 
-LEVELS = {WAITING: OK, GOAL_REACHED: OK, CANCELLED: OK, STALE_COSTMAP: STALE, STALE_ODOMETRY: STALE,
-          NO_PATH: WARN, CONTROL_ERROR: ERROR}
+# The diagnostics level of each state; moving states are OK, the others WARN.
+LEVELS = {NavigatorState.WAITING: DiagnosticLevel.OK, NavigatorState.GOAL_REACHED: DiagnosticLevel.OK,
+          NavigatorState.CANCELLED: DiagnosticLevel.OK, NavigatorState.STALE_COSTMAP: DiagnosticLevel.STALE,
+          NavigatorState.STALE_ODOMETRY: DiagnosticLevel.STALE, NavigatorState.NO_PATH: DiagnosticLevel.WARN,
+          NavigatorState.CONTROL_ERROR: DiagnosticLevel.ERROR}
 GRAPH_CHECK_PERIOD = 1.0  # s of wall time between looks at who subscribes to cmd_vel
 
 
@@ -90,7 +82,7 @@ class PlannerNode(Node):
         self.idle_commands = IdleCommands(cfg.idle_zero_commands)
         self.inputs = StreamHealth()
         self.commands = StreamHealth()
-        self._state, self._detail = WAITING, "no goal"
+        self._state, self._detail = NavigatorState.WAITING, "no goal"
         self._last_cmd = (0.0, 0.0)
         self._path_length = 0.0
         self._replans = 0
@@ -215,15 +207,15 @@ class PlannerNode(Node):
             v, w, state, detail = cmd.v, cmd.w, cmd.state, cmd.detail
         except Exception as exc:  # stop, report, keep running
             self._bad("control", f"{type(exc).__name__}: {exc}")
-            v, w, state, detail = 0.0, 0.0, CONTROL_ERROR, f"{type(exc).__name__}: {exc}"
+            v, w, state, detail = 0.0, 0.0, NavigatorState.CONTROL_ERROR, f"{type(exc).__name__}: {exc}"
         if self.idle_commands.publish(state in IDLE, delivered=self._cmd_pub.get_subscription_count() > 0):
             self._publish_cmd(v, w)
         changed = state != self._state and not (state in MOVING and self._state in MOVING)
         self._state, self._detail = state, detail
         if changed:
-            text = f"{state}: {detail}" if detail else state
+            text = f"{state}: {detail}" if detail else str(state)
             # rclpy fixes a severity per call site: one call for each.
-            if state in MOVING or LEVELS.get(state, WARN) == OK:
+            if state in MOVING or LEVELS.get(state, DiagnosticLevel.WARN) == DiagnosticLevel.OK:
                 self.get_logger().info(text)
             else:
                 self.get_logger().warning(text)
@@ -261,10 +253,10 @@ class PlannerNode(Node):
         now = self._now()
         nav = self.nav
         snap = self.inputs.snapshot()
-        level = LEVELS.get(self._state, OK if self._state in MOVING else WARN)
+        level = LEVELS.get(self._state, DiagnosticLevel.OK if self._state in MOVING else DiagnosticLevel.WARN)
         bad = snap["bad_messages"]
-        if (bad > self._bad_reported or self._wrong_type_subscribers) and level == OK:
-            level = WARN
+        if (bad > self._bad_reported or self._wrong_type_subscribers) and level == DiagnosticLevel.OK:
+            level = DiagnosticLevel.WARN
         self._bad_reported = bad
         values = {"state": self._state, "cmd_vel_silent": self.idle_commands.silent,
                   "linear_cmd": self._last_cmd[0], "angular_cmd": self._last_cmd[1],
@@ -281,7 +273,7 @@ class PlannerNode(Node):
         for key, count in snap.items():
             if key.startswith("bad."):
                 values[key] = count
-        message = f"{self._state}: {self._detail}" if self._detail else self._state
+        message = f"{self._state}: {self._detail}" if self._detail else str(self._state)
         if self._wrong_type_subscribers:
             message += f" ({self._wrong_type_subscribers} cmd_vel subscriber(s) take another type)"
         self._diag_pub.publish(make_diagnostics(self.get_clock().now().to_msg(), "ganav/planner_node",

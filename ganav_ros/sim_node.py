@@ -24,6 +24,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, CompressedImage, Image, PointCloud2
 
 from ganav_core.bags import messages as m
+from ganav_core.monitor import DiagnosticLevel
 from ganav_core.robots import load_robot
 from ganav_core.sim.camera import CAMERA_FRAME
 from ganav_core.sim.expert import expert_route, route_point
@@ -34,7 +35,7 @@ from ganav_core.sim.schedule import SensorSchedule
 from ganav_core.sim.session import SimSession
 from ganav_core.sim.transforms import Pose2D
 
-from .diagnostics import OK, WARN, make_diagnostics
+from .diagnostics import make_diagnostics
 from .node_configs import SimNodeConfig
 from .node_runtime import run_node
 from .params import NODE_OPTIONS, configure
@@ -191,7 +192,7 @@ class SimNode(Node):
         r = self.session.robot
         values = {"sim_time_s": self._sim_time, "x": r.x, "y": r.y, "collisions": int(r.collided),
                   "entered_water": int(r.entered_water), "events": len(self.events)}
-        level, message = (WARN, self.events[-1]) if self.events else (OK, "running")
+        level, message = (DiagnosticLevel.WARN, self.events[-1]) if self.events else (DiagnosticLevel.OK, "running")
         msg = make_diagnostics(_time(stamp), "ganav/sim_node", self.cfg.scenario, level, message, values)
         self._diag_pub.publish(msg)
 

@@ -3,8 +3,8 @@ going idle (a few zeros, then silence) and cancelling a goal."""
 import pytest
 
 from ganav_core.errors import ConfigError
-from ganav_core.planner import Navigator, load_planner_config
-from ganav_core.planner.navigator import CANCELLED, GOAL_REACHED, IDLE, MOVING, WAITING, IdleCommands
+from ganav_core.planner import Navigator, NavigatorState, load_planner_config
+from ganav_core.planner.navigator import IDLE, MOVING, IdleCommands
 from ganav_core.robots import CommandSpec, load_command_spec, load_robot, robot_file
 from ganav_ros.nav_conversions import TWIST_STAMPED_TYPE, TWIST_TYPE, command_type_name, command_type_warnings
 
@@ -81,21 +81,21 @@ def navigator():
 
 def test_cancel_drops_the_goal_goes_idle_and_ignores_a_resend_of_it():
     nav = navigator()
-    assert nav.control(0.0).state == WAITING and WAITING in IDLE
+    assert nav.control(0.0).state == NavigatorState.WAITING and NavigatorState.WAITING in IDLE
     assert not nav.cancel_goal()  # nothing to cancel
     assert nav.set_goal(3.0, 4.0, 0.0)
     assert not nav.control(0.0).idle  # a goal without inputs: active, zero velocity
     assert nav.cancel_goal()
     cmd = nav.control(0.1)
-    assert (cmd.v, cmd.w, cmd.state) == (0.0, 0.0, CANCELLED) and cmd.idle
+    assert (cmd.v, cmd.w, cmd.state) == (0.0, 0.0, NavigatorState.CANCELLED) and cmd.idle
     assert nav.goal is None and nav.plan is None and nav.goal_distance() is None
     assert not nav.set_goal(3.0, 4.0, 0.2)  # the cancelled goal re-sent (a bag repeating it)
-    assert nav.control(0.2).state == CANCELLED
+    assert nav.control(0.2).state == NavigatorState.CANCELLED
     assert nav.set_goal(3.0, 4.01, 0.3)  # another goal drives again
     assert nav.goal == (3.0, 4.01) and not nav.control(0.3).idle
     assert nav.cancel_goal() and nav.set_goal(3.0, 4.0, 0.4)  # the goal before that is new again
 
 
 def test_idle_states_are_not_moving_states():
-    assert set(IDLE) == {WAITING, GOAL_REACHED, CANCELLED}
+    assert set(IDLE) == {NavigatorState.WAITING, NavigatorState.GOAL_REACHED, NavigatorState.CANCELLED}
     assert not set(IDLE) & set(MOVING)

@@ -12,11 +12,12 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import OutputReader, Peer, node_process, stop_process, wait_for, wait_for_line
+from ros_helpers import OutputReader, Peer, node_process, pin_domain, stop_process, wait_for, wait_for_line
 
 from ganav_core.bags import messages as m
 from ganav_core.bags.io import BagWriter, read_messages
 from ganav_core.costmap import fuse
+from ganav_core.monitor import DiagnosticLevel
 from ganav_core.robots import load_robot
 from ganav_core.sim import SimSession, make_world
 from ganav_core.sim.robot import RobotSimulator
@@ -36,8 +37,7 @@ DOMAINS = {"sample_bag": 170, "walkway": 171, "bad_input": 172, "bad_parameters"
 def _replay_through_node(bag, tmp_path, monkeypatch, domain, layers=(), **params):
     """Replay the bag's inputs into costmap_node; (last costmap, last diagnostics values, last
     diagnostics message), and the last grid of each of `layers` (topics) when asked."""
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    pin_domain(monkeypatch, domain)
     from ganav_ros.diagnostics import diagnostics_values
     from ganav_ros.replay import replay
 
@@ -77,7 +77,7 @@ def test_sample_bag_costs_the_dirt_trail_as_rough_ground(tmp_path, monkeypatch):
     last_input = max(t for _, _, t, _ in read_messages(SAMPLE_BAG, INPUTS[:3]))
     assert grid.frame == "odom" and grid.shape == (200, 200) and grid.resolution == pytest.approx(0.1)
     assert last_input - 0.2e9 <= grid.stamp_ns <= last_input  # stamped with the data, not the wall clock
-    assert _level(diagnostic) == 0, values
+    assert _level(diagnostic) == DiagnosticLevel.OK, values
     assert int(values["bad_messages"]) == 0 and int(values["processed"]) >= 50, values
     world = make_world("trail", 1)  # the bag's world; odom starts equal to the world frame
     route = world.route
@@ -247,7 +247,8 @@ def test_bad_input_is_counted_never_crashes_and_a_jump_clears_the_map():
                     "bad.mask.out_of_order": 1, "bad.odom.out_of_order": 1}
         got = lambda: {k: int(v) for k, v in values().items() if k.startswith("bad.")}  # noqa: E731
         assert wait_for(lambda: got() == expected, 5), got()
-        assert any(_level(d) == 1 and "malformed" in d.status[0].message for d in diags)  # WARN, not a crash
+        # A warning, not a crash.
+        assert any(_level(d) == DiagnosticLevel.WARN and "malformed" in d.status[0].message for d in diags)
         count = len(grids)
         send(odom, _odom(t + 0.2, 25.0), 0.5)  # 25 m in 0.1 s: a jump
         assert wait_for(lambda: got().get("bad.odom.jump") == 1, 5), got()

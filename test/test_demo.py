@@ -5,14 +5,14 @@ import pytest
 
 pytest.importorskip("rclpy")
 
-from ros_helpers import unique_domain
+from ros_helpers import pin_domain, unique_domain
 
 from ganav_core.bags.io import read_messages
 from ganav_ros.demo import run_demo
 
 
 def test_short_demo_reaches_its_goal_without_collision(tmp_path, monkeypatch):
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(unique_domain()))
+    pin_domain(monkeypatch, unique_domain())
     out = tmp_path / "demo"
     summary = run_demo(out, goal_fraction=0.12, wall_time_limit=300, echo=lambda line: None)
     assert summary.reached, summary

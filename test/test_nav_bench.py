@@ -7,10 +7,11 @@ import pytest
 
 from ganav_core.checkpoint import load_checkpoint
 from ganav_core.cli import main
+from ganav_core.errors import GanavError
 from ganav_core.groups import GROUP_NAMES, RUGD_CLASS_ID, load_grouping
 from ganav_core.inference import SHIPPED_CHECKPOINT
-from ganav_core.nav_bench import OUTCOMES, TrialConfig, TrialResult, run_trial
-from ganav_core.nav_bench.loop import TruthLabeller
+from ganav_core.nav_bench import TrialConfig, TrialOutcome, TrialResult, run_trial
+from ganav_core.nav_bench.loop import TruthLabeller, trial_schedule
 from ganav_core.nav_bench.report import cell_figures, format_markdown, format_table, summarise, write_json
 from ganav_core.nav_bench.runner import BenchmarkRun, run_benchmark
 from ganav_core.sim.nav_metrics import false_forbidden_regions, forbidden_false_positive_rate, trajectory_roughness
@@ -84,11 +85,25 @@ class StubSegmenter:
 def test_segmenting_trial_counts_false_forbidden_frames():
     stub = StubSegmenter()
     r = run_trial("walkway", 1, "jackal", "ganav", stub, config=SHORT)
-    assert r.outcome in OUTCOMES
+    assert isinstance(r.outcome, TrialOutcome)
     assert r.frames == stub.calls and abs(stub.calls - (r.sim_time_s * 5 + 1)) <= 1  # 5 Hz from t = 0
     assert r.false_forbidden_frames == (stub.calls + 1) // 2
     figures = r.to_dict(with_trajectory=False)
     assert figures["forbidden_false_positive"] == pytest.approx(r.false_forbidden_frames / r.frames)
+
+
+def test_trial_schedule_takes_the_sensor_schedule_and_rejects_a_rate_off_the_physics_ticks():
+    sensors, every = trial_schedule(TrialConfig())
+    assert sensors.physics_rate == 50 and sensors.dt == 0.02
+    assert (sensors.camera_every, sensors.lidar_every, sensors.lidar_phase) == (10, 5, 2)
+    assert every == {"costmap": 10, "replan": 25, "control": 5}
+    assert [t for t in range(12) if sensors.camera_due(t)] == [0, 10]
+    assert [t for t in range(12) if sensors.lidar_due(t)] == [2, 7]
+    for field, rate, what in (("camera_rate", 7.0, "camera"), ("lidar_rate", 3.0, "LiDAR"),
+                              ("control_rate", 15.0, "control")):
+        with pytest.raises(GanavError) as raised:
+            trial_schedule(TrialConfig(**{field: rate}))
+        assert str(raised.value) == f"nav bench: the {what} rate {rate} Hz must divide the 50 Hz physics rate"
 
 
 def test_truth_labeller_groups_classes_by_the_given_grouping():
@@ -119,7 +134,8 @@ def test_workers_give_the_same_trials_as_one_process():
 
 # -- the table -------------------------------------------------------------------------------------
 def _result(scenario, planner, success, selection, roughness, frames=0, fp=0):
-    return TrialResult(scenario, 1, "jackal", planner, outcome="reached" if success else "water", success=success,
+    outcome = TrialOutcome.REACHED if success else TrialOutcome.WATER
+    return TrialResult(scenario, 1, "jackal", planner, outcome=outcome, success=success,
                        selection=selection, roughness=roughness, frames=frames, false_forbidden_frames=fp)
 
 

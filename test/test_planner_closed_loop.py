@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 
 from ganav_core.grid import CostGrid
-from ganav_core.planner import Navigator, load_planner_config
+from ganav_core.planner import Navigator, NavigatorState, load_planner_config
 from ganav_core.robots import load_robot
 from ganav_core.sim import RobotSimulator, make_world
 from ganav_core.sim.transforms import Pose2D
@@ -65,7 +65,7 @@ def drive(world, robot, goal, start=None, limit_s=200.0):
             nav.replan(t)
         cmd = nav.control(t)
         states.append(cmd.state)
-        if cmd.state == "goal_reached":
+        if cmd.state == NavigatorState.GOAL_REACHED:
             break
         for _ in range(5):
             sim.step(cmd.v, cmd.w, 0.02)
@@ -75,11 +75,11 @@ def drive(world, robot, goal, start=None, limit_s=200.0):
 def test_jackal_reaches_the_trail_goal_without_collision_or_water():
     world = make_world("trail", 1)
     sim, states, t = drive(world, "jackal", (world.goal.x, world.goal.y))
-    assert states[-1] == "goal_reached", f"stopped in {states[-1]} after {t:.0f} s"
+    assert states[-1] == NavigatorState.GOAL_REACHED, f"stopped in {states[-1]} after {t:.0f} s"
     assert math.hypot(sim.x - world.goal.x, sim.y - world.goal.y) < 0.3
     assert not sim.collided and not sim.entered_water, sim.events
     assert t < 160.0  # 65 m straight-line at a 0.65 m/s cruise: well under that
-    assert states.count("blocked") == 0
+    assert states.count(NavigatorState.BLOCKED) == 0
 
 
 def toward_goal(world, metres):
@@ -91,7 +91,7 @@ def test_husky_crosses_a_stretch_of_off_road_terrain():
     world = make_world("off_road", 2)
     _, goal = toward_goal(world, 20.0)
     sim, states, t = drive(world, "husky", goal, limit_s=90.0)
-    assert states[-1] == "goal_reached", f"stopped in {states[-1]} after {t:.0f} s"
+    assert states[-1] == NavigatorState.GOAL_REACHED, f"stopped in {states[-1]} after {t:.0f} s"
     assert not sim.collided and not sim.entered_water, sim.events
 
 
@@ -108,5 +108,5 @@ def test_a_goal_walled_off_by_water_stops_the_robot_outside_the_water():
     walled = dataclasses.replace(world, class_map=classes)
     sim, states, _t = drive(walled, "jackal", goal, start=Pose2D(start.x, start.y, heading), limit_s=40.0)
     assert not sim.entered_water and not sim.collided, sim.events
-    assert states[-1] == "no_path" and states[-10:] == ["no_path"] * 10
+    assert states[-1] == NavigatorState.NO_PATH and states[-10:] == [NavigatorState.NO_PATH] * 10
     assert math.hypot(sim.x - goal[0], sim.y - goal[1]) > 2.5 + 0.6

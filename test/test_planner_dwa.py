@@ -6,8 +6,17 @@ import numpy as np
 import pytest
 
 from ganav_core.grid import CostGrid
-from ganav_core.planner import ControllerConfig, DwaController, Navigator, PlannerConfig, SearchConfig, prepare_grid
-from ganav_core.planner.dwa import BLOCKED, DRIVING, GOAL_REACHED, ROTATING
+from ganav_core.planner import (
+    ControllerConfig,
+    ControllerStatus,
+    DwaController,
+    Navigator,
+    NavigatorState,
+    PlannerConfig,
+    PlanStatus,
+    SearchConfig,
+    prepare_grid,
+)
 from ganav_core.planner.smoothing import blocked_at
 from ganav_core.robots import load_robot
 
@@ -49,7 +58,7 @@ def test_window_and_commands_respect_the_husky_accelerations():
     assert (ws == 0.0).any()
     pgrid = open_pgrid()
     cmd = ctrl.command(pgrid, (0.0, 0.0, 0.0), (0.2, 0.0), straight_path(0, 0, 4, 0), (4.0, 0.0))
-    assert cmd.status == DRIVING
+    assert cmd.status == ControllerStatus.DRIVING
     assert cmd.v == pytest.approx(0.3)  # one control period of 1.0 m/s^2 on from 0.2 m/s
     assert abs(cmd.w) <= 0.1 + 1e-9
     # Speeds never exceed the cruise speed or the robot's limit.
@@ -61,13 +70,13 @@ def test_drives_along_a_straight_path_and_stops_inside_the_goal_tolerance():
     ctrl = DwaController(ControllerConfig(cruise_speed=0.5, goal_tolerance=0.3), JACKAL)
     pgrid = open_pgrid()
     cmd = ctrl.command(pgrid, (0.0, 0.0, 0.0), (0.5, 0.0), straight_path(0, 0, 4, 0), (4.0, 0.0))
-    assert cmd.status == DRIVING and cmd.v == pytest.approx(0.5) and abs(cmd.w) < 0.05
+    assert cmd.status == ControllerStatus.DRIVING and cmd.v == pytest.approx(0.5) and abs(cmd.w) < 0.05
     cmd = ctrl.command(pgrid, (3.8, 0.05, 0.0), (0.5, 0.0), straight_path(0, 0, 4, 0), (4.0, 0.0))
-    assert cmd.status == GOAL_REACHED and (cmd.v, cmd.w) == (0.0, 0.0)
+    assert cmd.status == ControllerStatus.GOAL_REACHED and (cmd.v, cmd.w) == (0.0, 0.0)
     # A target standing in for a goal beyond the window is not a place to stop.
     cmd = ctrl.command(pgrid, (3.8, 0.05, 0.0), (0.5, 0.0), straight_path(0, 0, 4, 0), (4.0, 0.0),
                        goal_is_final=False)
-    assert cmd.status == DRIVING
+    assert cmd.status == ControllerStatus.DRIVING
 
 
 def test_rotates_in_place_towards_a_path_behind_with_hysteresis():
@@ -75,11 +84,11 @@ def test_rotates_in_place_towards_a_path_behind_with_hysteresis():
     pgrid = open_pgrid()
     path = straight_path(0, 0, 0, 4)  # straight up (+y); the robot faces -x, so turning right (w < 0)
     cmd = ctrl.command(pgrid, (0.0, 0.0, math.pi - 0.2), (0.0, 0.0), path, (0.0, 4.0))
-    assert cmd.status == ROTATING and cmd.v == 0.0 and cmd.w < 0
+    assert cmd.status == ControllerStatus.ROTATING and cmd.v == 0.0 and cmd.w < 0
     cmd = ctrl.command(pgrid, (0.0, 0.0, math.pi / 2 + 0.8), (0.0, -1.0), path, (0.0, 4.0))
-    assert cmd.status == ROTATING  # 0.8 rad: still above half the threshold
+    assert cmd.status == ControllerStatus.ROTATING  # 0.8 rad: still above half the threshold
     cmd = ctrl.command(pgrid, (0.0, 0.0, math.pi / 2 + 0.3), (0.0, -0.5), path, (0.0, 4.0))
-    assert cmd.status == DRIVING
+    assert cmd.status == ControllerStatus.DRIVING
 
 
 def test_rejects_rollouts_through_inflated_cells():
@@ -98,7 +107,7 @@ def test_rejects_rollouts_through_inflated_cells():
     # Facing the wall at the inflation edge, only rollouts that do not move closer survive.
     edge = -5.0 + 62.5 * 0.1 - pgrid.radius - 0.06
     cmd = ctrl.command(pgrid, (edge, 0.0, 0.0), (0.0, 0.0), path, (4.0, 0.0))
-    assert cmd.status in (DRIVING, BLOCKED) and cmd.v < 0.2
+    assert cmd.status in (ControllerStatus.DRIVING, ControllerStatus.BLOCKED) and cmd.v < 0.2
     # Boxed in (inside inflated cells): turning on the spot is all that gets no closer.
     boxed = np.full((100, 100), 100, np.int8)
     boxed[48:53, 48:53] = 0
@@ -109,7 +118,7 @@ def test_rejects_rollouts_through_inflated_cells():
     husky_grid = prepare_grid(CostGrid(data, 0.1, -5.0, -5.0), SearchConfig(), HUSKY)
     near = -5.0 + 62.5 * 0.1 - husky_grid.radius - 0.3
     cmd = husky.command(husky_grid, (near, 0.0, 0.0), (0.5, 0.0), path, (4.0, 0.0))
-    assert cmd.status == BLOCKED and (cmd.v, cmd.w) == (0.0, 0.0) and cmd.valid_samples == 0
+    assert cmd.status == ControllerStatus.BLOCKED and (cmd.v, cmd.w) == (0.0, 0.0) and cmd.valid_samples == 0
 
 
 def test_a_robot_in_inflated_cells_may_back_off_but_not_approach():
@@ -123,7 +132,7 @@ def test_a_robot_in_inflated_cells_may_back_off_but_not_approach():
     vs, ws = ctrl.window(0.0, 0.0, None)
     roll = ctrl.rollout(x0, 0.0, -math.pi / 2 + 0.5, 0.0, 0.0, vs, ws)
     cmd = ctrl.command(pgrid, (x0, 0.0, -math.pi / 2 + 0.5), (0.0, 0.0), path, (0.25, -4.0))
-    assert cmd.status == DRIVING and cmd.valid_samples < cmd.samples
+    assert cmd.status == ControllerStatus.DRIVING and cmd.valid_samples < cmd.samples
     best = int(np.argmin(np.hypot(vs - cmd.v, ws - cmd.w)))
     assert roll.x[best].max() <= x0 + 1e-3  # never closer to the wall
 
@@ -136,27 +145,27 @@ def navigator(timeout=0.5):
 def test_navigator_zero_velocity_states():
     nav = navigator()
     grid = CostGrid(np.zeros((100, 100), np.int8), 0.1, -5.0, -5.0)
-    assert nav.control(0.0).state == "waiting_for_goal"
+    assert nav.control(0.0).state == NavigatorState.WAITING
     nav.set_goal(3.0, 0.0, 0.0)
-    assert nav.control(0.0).state == "no_costmap"
+    assert nav.control(0.0).state == NavigatorState.NO_COSTMAP
     nav.set_costmap(grid, 0.0)
-    assert nav.control(0.1).state == "no_odometry"
+    assert nav.control(0.1).state == NavigatorState.NO_ODOMETRY
     nav.set_odometry(0.0, 0.0, 0.0, 0.0, 0.0, 0.1)
     assert nav.replan(0.2).ok
     cmd = nav.control(0.2)
     assert cmd.moving and cmd.v > 0
     stale = nav.control(0.51)  # the costmap arrived at 0.0
-    assert stale.state == "stale_costmap" and (stale.v, stale.w) == (0.0, 0.0)
+    assert stale.state == NavigatorState.STALE_COSTMAP and (stale.v, stale.w) == (0.0, 0.0)
     assert nav.replan(0.51) is None
     nav.set_costmap(grid, 0.55)
-    assert nav.control(0.65).state == "stale_odometry"  # odometry from 0.1
+    assert nav.control(0.65).state == NavigatorState.STALE_ODOMETRY  # odometry from 0.1
     nav.set_odometry(2.8, 0.0, 0.0, 0.5, 0.0, 0.6)
     reached = nav.control(0.62)
-    assert reached.state == "goal_reached" and reached.v == 0.0
+    assert reached.state == NavigatorState.GOAL_REACHED and reached.v == 0.0
     nav.set_odometry(2.0, 0.0, 0.0, 0.0, 0.0, 0.7)  # pushed away: stays done
-    assert nav.control(0.7).state == "goal_reached"
+    assert nav.control(0.7).state == NavigatorState.GOAL_REACHED
     assert not nav.set_goal(3.0, 0.0, 0.7)  # the same goal re-sent changes nothing
-    assert nav.control(0.7).state == "goal_reached"
+    assert nav.control(0.7).state == NavigatorState.GOAL_REACHED
     assert nav.set_goal(-3.0, 0.0, 0.7)
     assert nav.replan(0.7).ok and nav.control(0.7).moving
 
@@ -169,13 +178,13 @@ def test_navigator_reports_no_path_and_the_reached_snapped_goal():
     nav.set_costmap(CostGrid(data, 0.1, -5.0, -5.0), 0.0)
     nav.set_odometry(-3.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     nav.set_goal(3.05, 0.05, 0.0)
-    assert nav.replan(0.0).status == "no_path"
+    assert nav.replan(0.0).status == PlanStatus.NO_PATH
     cmd = nav.control(0.0)
-    assert cmd.state == "no_path" and (cmd.v, cmd.w) == (0.0, 0.0)
+    assert cmd.state == NavigatorState.NO_PATH and (cmd.v, cmd.w) == (0.0, 0.0)
     rock = np.zeros((100, 100), np.int8)
     rock[45:56, 75:86] = 100
     nav.set_costmap(CostGrid(rock, 0.1, -5.0, -5.0), 0.1)
     plan = nav.replan(0.1)
     assert plan.ok and plan.goal_moved
     nav.set_odometry(plan.target[0] - 0.1, plan.target[1], 0.0, 0.0, 0.0, 0.1)
-    assert nav.control(0.1).state == "goal_reached"
+    assert nav.control(0.1).state == NavigatorState.GOAL_REACHED

@@ -26,11 +26,12 @@ from geometry_msgs.msg import PoseStamped, Twist, TwistStamped  # noqa: E402
 from nav_msgs.msg import OccupancyGrid, Odometry, Path  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from ros_helpers import OutputReader, interrupt  # noqa: E402
+from ros_helpers import OutputReader, interrupt, ros_env  # noqa: E402
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from std_msgs.msg import Empty  # noqa: E402
 
 from ganav_core.grid import CostGrid  # noqa: E402
+from ganav_core.monitor import DiagnosticLevel  # noqa: E402
 from ganav_ros.diagnostics import diagnostics_values  # noqa: E402
 from ganav_ros.nav_conversions import cost_grid_to_occupancy_grid, quaternion_from_yaw  # noqa: E402
 
@@ -174,8 +175,7 @@ class NodeProcess:
     test can look for a line without blocking and the pipe never fills."""
 
     def __init__(self, domain: int, *params: str, params_file=None) -> None:
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-                   PYTHONUNBUFFERED="1")
+        env = ros_env(domain)
         args = [sys.executable, "-m", "ganav_ros.planner_node", "--ros-args"]
         if params_file is not None:
             args += ["--params-file", str(params_file)]
@@ -266,7 +266,7 @@ def test_drives_around_a_wall_to_the_goal_publishing_paths_at_least_at_1_hz_then
     rates = np.diff([t for t, *_ in h.cmds if start < t < reached_at])
     assert 0.07 < float(np.median(rates)) < 0.13  # 10 Hz while driving
     h.run(2.5)
-    assert zero(h.cmds[-1]) and h.diags[-1][1] == 0 and "goal_reached" in h.diags[-1][2]
+    assert zero(h.cmds[-1]) and h.diags[-1][1] == DiagnosticLevel.OK and "goal_reached" in h.diags[-1][2]
     assert_silent_after_zeros(h, reached_at)  # the zeros after the state change, then nothing
     h.send_goal(6.0, 0.0)  # the reached goal re-sent (a bag repeats it): still silent
     h.run(1.0)
@@ -292,7 +292,8 @@ def test_stopped_costmap_publisher_zeroes_cmd_vel_within_0_6_s(jackal_node):
     assert first_zero - t0 <= 0.6
     assert all(zero(c) for c in after if c[0] > t0 + 0.6)
     recent = [d for d in h.diags if d[0] > t0]
-    assert any(d[3]["state"] == "stale_costmap" and d[1] == 3 for d in recent), [d[1:3] for d in recent]
+    stale = DiagnosticLevel.STALE
+    assert any(d[3]["state"] == "stale_costmap" and d[1] == stale for d in recent), [d[1:3] for d in recent]
     h.publish_costmap = True
     assert h.run(2.0, until=lambda: h.cmds[-1][1] > 0.1), "did not resume with a fresh costmap"
 
@@ -326,7 +327,7 @@ def test_cancel_mid_drive_sends_zeros_then_silence(jackal_node):
     assert zeros[0][0] - t0 <= 0.6
     assert time.monotonic() - after[-1][0] >= 1.5
     assert any(len(m.poses) == 0 for t, m in h.paths if t > t0)  # the latched path is cleared
-    assert h.diags[-1][1] == 0 and h.diags[-1][3]["cmd_vel_silent"] == "True"
+    assert h.diags[-1][1] == DiagnosticLevel.OK and h.diags[-1][3]["cmd_vel_silent"] == "True"
 
 
 def test_a_walled_off_goal_gives_an_empty_path_zero_velocity_and_a_report(jackal_node):
@@ -337,7 +338,7 @@ def test_a_walled_off_goal_gives_an_empty_path_zero_velocity_and_a_report(jackal
     h.run(0.5)
     assert any(len(m.poses) == 0 for t, m in h.paths if t > t0)
     assert all(zero(c) for c in h.cmds[-4:])
-    assert h.diags[-1][1] == 1 and "no_path" in h.diags[-1][2]
+    assert h.diags[-1][1] == DiagnosticLevel.WARN and "no_path" in h.diags[-1][2]
     assert not h.blocked_visited()
 
 

@@ -12,6 +12,7 @@ from ganav_core.errors import ConfigError
 from ganav_core.grid import CostGrid
 from ganav_core.planner import (
     PlannerConfig,
+    PlanStatus,
     SearchConfig,
     least_cost_cells,
     load_planner_config,
@@ -85,7 +86,7 @@ def test_path_cost_equals_scipy_dijkstra_optimum(seed):
         if not math.isfinite(expected):
             assert not len(cells) and cost == math.inf
             # Cut off inside the window: no path, or (when its side reaches the edge) a boundary target.
-            assert plan.status == "no_path" or (plan.ok and not plan.final and plan.goal_moved)
+            assert plan.status == PlanStatus.NO_PATH or (plan.ok and not plan.final and plan.goal_moved)
             continue
         checked += 1
         assert cost == pytest.approx(expected, rel=1e-6)
@@ -192,7 +193,7 @@ def test_goal_in_a_lethal_cell_snaps_to_the_nearest_free_cell_within_the_toleran
     assert (int(row), int(col)) == (50, 41)  # west edge 45, minus the 0.38 m inflation
     assert np.allclose(plan.path[-1], plan.target)
     too_far = plan_path(pgrid, (-4.0, 0.05), goal, SearchConfig(goal_snap_radius=0.3))
-    assert too_far.status == "goal_blocked" and not too_far.ok and len(too_far.path) == 0
+    assert too_far.status == PlanStatus.GOAL_BLOCKED and not too_far.ok and len(too_far.path) == 0
 
 
 def test_a_walled_off_goal_is_a_result_not_an_exception():
@@ -203,9 +204,9 @@ def test_a_walled_off_goal_is_a_result_not_an_exception():
     grid = CostGrid(data, 0.1, -5.0, -5.0)
     pgrid = prepare_grid(grid, SearchConfig(), JACKAL)
     plan = plan_path(pgrid, (-4.0, 0.0), (2.05, 0.05), SearchConfig())
-    assert plan.status == "no_path" and plan.cost == math.inf and len(plan.path) == 0
+    assert plan.status == PlanStatus.NO_PATH and plan.cost == math.inf and len(plan.path) == 0
     assert "walled off" in plan.detail
-    assert plan_path(pgrid, (8.0, 0.0), (0.0, 0.0), SearchConfig()).status == "start_outside"
+    assert plan_path(pgrid, (8.0, 0.0), (0.0, 0.0), SearchConfig()).status == PlanStatus.START_OUTSIDE
 
 
 def test_a_goal_cut_off_by_a_wall_running_out_of_the_window_becomes_a_boundary_target():

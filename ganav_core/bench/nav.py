@@ -6,7 +6,8 @@
 Each trial (scenario, seed) is driven by every planner: elevation only (TERP-like), GA-Nav
 segmentation + elevation (the shipped checkpoint, or --checkpoint), ground truth + elevation
 (the upper bound) and, with --segformer-checkpoint, SegFormer-B0 + elevation. Prints the table in
-the paper's layout beside the paper's figures, the issue's targets, and writes the JSON and one
+the paper's layout beside the paper's figures, the acceptance checks (GA-Nav against elevation only and
+ground truth, nav_bench/report.py TARGETS), and writes the JSON and one
 PNG of trajectories per scenario.
 """
 from __future__ import annotations

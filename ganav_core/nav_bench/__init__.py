@@ -7,14 +7,13 @@
 Planners differ only in the cost source of the semantic layer (config.PLANNERS); the costmap,
 planner and controller are the stack's own.
 """
-from .config import ELEVATION, GANAV, OUTCOMES, PLANNER_LABELS, PLANNERS, SEGFORMER, TRUTH, TrialConfig
+from .config import ELEVATION, GANAV, PLANNER_LABELS, PLANNERS, SEGFORMER, TRUTH, TrialConfig, TrialOutcome
 from .loop import TrialResult, run_trial
 from .runner import BenchmarkRun, SegmenterSpec, run_benchmark
 
 __all__ = [
            "ELEVATION",
            "GANAV",
-           "OUTCOMES",
            "PLANNERS",
            "PLANNER_LABELS",
            "SEGFORMER",
@@ -22,6 +21,7 @@ __all__ = [
            "BenchmarkRun",
            "SegmenterSpec",
            "TrialConfig",
+           "TrialOutcome",
            "TrialResult",
            "run_benchmark",
            "run_trial",

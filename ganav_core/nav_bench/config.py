@@ -2,7 +2,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Literal
+
+from ..planner.states import NavigatorState
+from ..sim.robot import SimEventKind
 
 # Cost sources: the same costmap, planner and controller, only what feeds the semantic layer changes.
 ELEVATION = "elevation"  # LiDAR elevation only, no semantic input (the TERP-like baseline)
@@ -14,16 +18,19 @@ SEGMENTING = (GANAV, SEGFORMER)  # sources that run a network and so have forbid
 PLANNER_LABELS = {ELEVATION: "elevation only (TERP-like)", GANAV: "GA-Nav + elevation",
                   TRUTH: "ground truth + elevation", SEGFORMER: "SegFormer-B0 + elevation"}
 
-# Trial outcomes; only REACHED counts as a success. STOPPED_SHORT: the planner declared the goal
-# reached from further than the goal tolerance (+ 0.1 m), i.e. it took the goal for blocked.
-REACHED = "reached"
-STOPPED_SHORT = "stopped_short"
-COLLISION = "collision"
-WATER = "water"
-NO_PATH = "no_path"
-STUCK = "stuck"
-TIMEOUT = "timeout"
-OUTCOMES = (REACHED, STOPPED_SHORT, COLLISION, WATER, NO_PATH, STUCK, TIMEOUT)
+
+class TrialOutcome(StrEnum):
+    """How a trial ended; only REACHED counts as a success."""
+
+    REACHED = "reached"
+    # The planner declared the goal reached from further than the goal tolerance (+ 0.1 m), i.e. it
+    # took the goal for blocked.
+    STOPPED_SHORT = "stopped_short"
+    COLLISION = SimEventKind.COLLISION.value  # the simulator's event
+    WATER = SimEventKind.WATER.value  # the simulator's event: the robot drove into water
+    NO_PATH = NavigatorState.NO_PATH.value  # the navigator's state, for no_path_limit s in a row
+    STUCK = "stuck"  # moved less than stuck_distance in the last stuck_time seconds
+    TIMEOUT = "timeout"  # the time limit passed
 
 
 @dataclass(frozen=True)

@@ -20,32 +20,20 @@ import numpy as np
 from ..config import load_config_file
 from ..costmap import Costmap, CostmapConfig
 from ..errors import GanavError
+from ..geometry import path_length
 from ..groups import GROUP_NAMES, Grouping
 from ..paths import params_dir
-from ..planner import Navigator, load_planner_config
+from ..planner import Navigator, NavigatorState, load_planner_config
 from ..robots import load_robot
 from ..sim.expert import expert_route, route_point
-from ..sim.nav_metrics import false_forbidden_regions, path_length, trajectory_roughness, trajectory_selection
+from ..sim.nav_metrics import false_forbidden_regions, trajectory_roughness, trajectory_selection
+from ..sim.robot import SimEventKind
 from ..sim.scenarios import make_world
+from ..sim.schedule import SensorSchedule, ticks_between
 from ..sim.session import SimSession
 from ..sim.transforms import Pose2D
 from ..sim.world import groups_from_classes
-from .config import (
-    COLLISION,
-    ELEVATION,
-    NO_PATH,
-    PLANNERS,
-    REACHED,
-    SEGMENTING,
-    STOPPED_SHORT,
-    STUCK,
-    TIMEOUT,
-    TRUTH,
-    WATER,
-    TrialConfig,
-)
-
-PHYSICS_HZ = 50
+from .config import ELEVATION, PLANNERS, SEGMENTING, TRUTH, TrialConfig, TrialOutcome
 
 
 @dataclass
@@ -54,7 +42,7 @@ class TrialResult:
     seed: int
     robot: str
     planner: str
-    outcome: str = ""
+    outcome: str = ""  # a TrialOutcome once the trial ends
     success: bool = False
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
@@ -80,11 +68,15 @@ class TrialResult:
         return d
 
 
-def _every(rate: float, what: str) -> int:
-    ticks = PHYSICS_HZ / rate
-    if abs(ticks - round(ticks)) > 1e-6:
-        raise GanavError(f"nav bench: the {what} rate {rate} Hz must divide the {PHYSICS_HZ} Hz physics rate")
-    return int(round(ticks))
+def trial_schedule(config: TrialConfig) -> tuple[SensorSchedule, dict[str, int]]:
+    """The sensor schedule and the physics ticks between costmap handovers, replans and commands."""
+    try:
+        sensors = SensorSchedule.exact(config.camera_rate, config.lidar_rate)
+        every = {what: ticks_between(rate, what, sensors.physics_rate) for what, rate in
+                 (("costmap", config.costmap_rate), ("replan", config.replan_rate), ("control", config.control_rate))}
+    except GanavError as exc:
+        raise GanavError(f"nav bench: {exc}") from None
+    return sensors, every
 
 
 def node_costmap_config(robot: str, group_names: tuple[str, ...], projection: str | None = None) -> CostmapConfig:
@@ -131,13 +123,10 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
     nav = Navigator(profile, planner_config, input_timeout=config.input_timeout)
     nav.set_goal(goal.x, goal.y, 0.0)
 
-    every = {"camera": _every(config.camera_rate, "camera"), "lidar": _every(config.lidar_rate, "LiDAR"),
-             "costmap": _every(config.costmap_rate, "costmap"), "replan": _every(config.replan_rate, "replan"),
-             "control": _every(config.control_rate, "control")}
-    lidar_phase = min(every["lidar"] - 1, 2)  # 40 ms after the camera, as the sensor schedule has it
+    schedule, every = trial_schedule(config)
     straight = math.hypot(goal.x - world.start.x, goal.y - world.start.y)
     limit_s = config.time_limit_factor * straight / planner_config.controller.cruise_speed + 30.0
-    dt = 1.0 / PHYSICS_HZ
+    dt = schedule.dt
     result = TrialResult(scenario, seed, robot, source, straight_distance_m=straight)
     stage = dict.fromkeys(("render", "segment", "lidar", "costmap", "planner"), 0.0)
     xyz: list[tuple[float, float, float, float]] = []
@@ -153,7 +142,7 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
         odom = session.odometry()
         odom_matrix = odom.pose.matrix()
         stamp_ns = int(round(t * 1e9))
-        if tick % every["camera"] == 0 and source != ELEVATION:
+        if schedule.camera_due(tick) and source != ELEVATION:
             c0 = time.perf_counter()
             rgb, class_ids = session.camera_frame()
             c1 = time.perf_counter()
@@ -170,7 +159,7 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
             stage["segment"] += c2 - c1
             stage["costmap"] += time.perf_counter() - c2
             fresh = True
-        if tick % every["lidar"] == lidar_phase:
+        if schedule.lidar_due(tick):
             c0 = time.perf_counter()
             points = session.lidar_scan()
             c1 = time.perf_counter()
@@ -191,31 +180,33 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
             cmd = nav.control(t)
             stage["planner"] += time.perf_counter() - c0
             command = (cmd.v, cmd.w)
-            if cmd.state == "goal_reached":
+            if cmd.state == NavigatorState.GOAL_REACHED:
                 near = math.hypot(pose.x - goal.x, pose.y - goal.y) <= planner_config.controller.goal_tolerance + 0.1
-                result.outcome = REACHED if near else STOPPED_SHORT
+                result.outcome = TrialOutcome.REACHED if near else TrialOutcome.STOPPED_SHORT
                 break
-            no_path_since = (no_path_since if no_path_since is not None else t) if cmd.state == NO_PATH else None
+            no_path = cmd.state == NavigatorState.NO_PATH
+            no_path_since = (no_path_since if no_path_since is not None else t) if no_path else None
             if no_path_since is not None and t - no_path_since >= config.no_path_limit:
-                result.outcome = NO_PATH
+                result.outcome = TrialOutcome.NO_PATH
                 break
-            if _stuck(xyz, t, config):
-                result.outcome = STUCK
+            if _stuck(xyz, t, config, schedule.physics_rate):
+                result.outcome = TrialOutcome.STUCK
                 break
             if t >= limit_s:
-                result.outcome = TIMEOUT
+                result.outcome = TrialOutcome.TIMEOUT
                 break
         events = session.step(command[0], command[1], dt)
         if events:
             result.events += [f"{e.time:.2f} s {e.kind} at ({e.x:.1f}, {e.y:.1f}) {e.detail}".rstrip() for e in events]
-            result.outcome = COLLISION if any(e.kind == "collision" for e in events) else WATER
+            collided = any(e.kind == SimEventKind.COLLISION for e in events)
+            result.outcome = TrialOutcome.COLLISION if collided else TrialOutcome.WATER
             tick += 1
             pose = session.pose
             xyz.append((tick * dt, pose.x, pose.y, pose.z))
             break
         tick += 1
     track = np.asarray(xyz, float)
-    result.success = result.outcome == REACHED
+    result.success = result.outcome == TrialOutcome.REACHED
     result.sim_time_s = float(track[-1, 0])
     result.path_length_m = path_length(track[:, 1:3])
     result.roughness = trajectory_roughness(track[:, 1:4])
@@ -253,11 +244,11 @@ class TruthLabeller:
         return self._lut[class_ids]
 
 
-def _stuck(xyz: list, t: float, config: TrialConfig) -> bool:
+def _stuck(xyz: list, t: float, config: TrialConfig, physics_rate: int) -> bool:
     """Moved less than stuck_distance in the last stuck_time seconds (poses are kept every tick)."""
     if t < config.stuck_time:
         return False
-    back = int(round(config.stuck_time * PHYSICS_HZ))
+    back = int(round(config.stuck_time * physics_rate))
     _, x0, y0, _ = xyz[-1 - back]
     _, x1, y1, _ = xyz[-1]
     return math.hypot(x1 - x0, y1 - y0) < config.stuck_distance

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .config import ELEVATION, GANAV, OUTCOMES, PLANNER_LABELS, SEGFORMER, SEGMENTING, TRUTH
+from .config import ELEVATION, GANAV, PLANNER_LABELS, SEGFORMER, SEGMENTING, TRUTH, TrialOutcome
 from .runner import BenchmarkRun
 
 # The paper's GA-Nav figures per scenario (its navigation table; real robots, >= 10 trials each).
@@ -23,7 +23,8 @@ PAPER_GANAV = {"success": (86, 77, 79, 71), "roughness": (0.098, 0.164, 0.211, 0
 METRICS = (("success", "Success rate (%)"), ("roughness", "Trajectory roughness (1/m, lower is smoother)"),
            ("selection", "Trajectory selection (% of length on the most navigable surface)"),
            ("forbidden_fp", "Forbidden false positives (% of frames)"))
-# Issue 8's targets, in points over the mean of the scenarios.
+# Acceptance checks on the means over the scenarios, in points: GA-Nav's margins over elevation only,
+# its gap to ground truth, and forbidden false positives in % of frames.
 TARGETS = {"success_over_elevation": 10.0, "selection_over_elevation": 30.0, "within_truth": 10.0,
            "forbidden_fp_max": 5.0}
 PATH_COLOURS = {ELEVATION: (255, 140, 0), GANAV: (230, 30, 200), TRUTH: (30, 200, 255), SEGFORMER: (255, 255, 60)}
@@ -40,7 +41,7 @@ def cell_figures(results) -> dict:
     frames = sum(r.frames for r in results)
     segmenting = any(r.planner in SEGMENTING for r in results)
     selection = _mean(r.selection for r in results)
-    outcomes = {o: sum(r.outcome == o for r in results) for o in OUTCOMES if any(r.outcome == o for r in results)}
+    outcomes = {o: sum(r.outcome == o for r in results) for o in TrialOutcome if any(r.outcome == o for r in results)}
     return {
         "trials": n,
         "success": 100.0 * sum(r.success for r in results) / n if n else None,
@@ -67,7 +68,7 @@ def summarise(run: BenchmarkRun) -> dict:
 
 
 def check_targets(overall: dict) -> dict:
-    """Issue 8's targets on the means over the scenarios run; absent planners leave a target unchecked."""
+    """The acceptance checks on the means over the scenarios run; absent planners leave a check undone."""
     out = {}
     g, e, t = overall.get(GANAV), overall.get(ELEVATION), overall.get(TRUTH)
 

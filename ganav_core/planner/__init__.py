@@ -1,6 +1,6 @@
 """TERP-style planner: least-cost path over the costmap and a dynamic-window velocity controller.
 
-    from ganav_core.planner import Navigator, load_planner_config, plan_path, prepare_grid
+    from ganav_core.planner import Navigator, NavigatorState, load_planner_config, plan_path, prepare_grid
 """
 from .config import ControllerConfig, PlannerConfig, SearchConfig, load_planner_config
 from .costs import PlanningGrid, disk_kernel, inflation_radius, prepare_grid
@@ -8,7 +8,9 @@ from .dwa import Command, DwaController
 from .navigator import NavCommand, Navigator
 from .search import Plan, least_cost_cells, plan_path
 from .smoothing import smooth_path
+from .states import ControllerStatus, NavigatorState, PlanStatus
 
-__all__ = ["Command", "ControllerConfig", "DwaController", "NavCommand", "Navigator", "Plan", "PlannerConfig",
-           "PlanningGrid", "SearchConfig", "disk_kernel", "inflation_radius", "least_cost_cells",
-           "load_planner_config", "plan_path", "prepare_grid", "smooth_path"]
+__all__ = ["Command", "ControllerConfig", "ControllerStatus", "DwaController", "NavCommand", "Navigator",
+           "NavigatorState", "Plan", "PlanStatus", "PlannerConfig", "PlanningGrid", "SearchConfig", "disk_kernel",
+           "inflation_radius", "least_cost_cells", "load_planner_config", "plan_path", "prepare_grid",
+           "smooth_path"]

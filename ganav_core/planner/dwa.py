@@ -15,14 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import arc_lengths
 from ..robots import RobotProfile
 from .config import ControllerConfig
 from .costs import PlanningGrid
-
-DRIVING = "driving"
-ROTATING = "rotating"
-GOAL_REACHED = "goal_reached"
-BLOCKED = "blocked"
+from .states import ControllerStatus
 
 
 def wrap(angle):
@@ -33,7 +30,7 @@ def wrap(angle):
 class Command:
     v: float  # m/s forward
     w: float  # rad/s counter-clockwise
-    status: str
+    status: ControllerStatus
     valid_samples: int = 0
     samples: int = 0
     heading_error: float = 0.0
@@ -119,11 +116,11 @@ class DwaController:
         goal_distance = math.hypot(goal[0] - x, goal[1] - y)
         if goal_is_final and goal_distance < cfg.goal_tolerance:
             self.rotating = False
-            return Command(0.0, 0.0, GOAL_REACHED)
+            return Command(0.0, 0.0, ControllerStatus.GOAL_REACHED)
         path = np.asarray(path, float)
         if len(path) < 2:
             path = np.asarray([[x, y], goal], float)
-        arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(path, axis=0), axis=1))])
+        arc = arc_lengths(path)
         here = int(np.argmin(np.hypot(path[:, 0] - x, path[:, 1] - y)))
         s0 = arc[here]
         ahead = np.nonzero(arc >= s0 + cfg.lookahead)[0]
@@ -136,7 +133,7 @@ class DwaController:
             self.rotating = True
         if self.rotating:
             v_cmd, w_cmd = self._limited(v, w, 0.0, float(np.clip(1.5 * heading_error, -self.w_max, self.w_max)))
-            return Command(v_cmd, w_cmd, ROTATING, heading_error=heading_error)
+            return Command(v_cmd, w_cmd, ControllerStatus.ROTATING, heading_error=heading_error)
 
         vs, ws = self.window(v, w, goal_distance if goal_is_final else None)
         roll = self.rollout(x, y, yaw, v, w, vs, ws)
@@ -150,7 +147,7 @@ class DwaController:
         valid = ~blocked.any(axis=1)
         n_valid = int(valid.sum())
         if n_valid == 0:
-            return Command(0.0, 0.0, BLOCKED, 0, len(vs), heading_error)
+            return Command(0.0, 0.0, ControllerStatus.BLOCKED, 0, len(vs), heading_error)
 
         cost = np.where(inside, pgrid.cost[row, col], pgrid.outside_cost).mean(axis=1) / 100.0
         clear = np.where(inside, pgrid.clearance[row, col], cfg.clearance_cap).min(axis=1)
@@ -174,4 +171,4 @@ class DwaController:
         score = np.where(valid, score, -np.inf)
         best = int(np.argmax(score))
         v_cmd, w_cmd = self._limited(v, w, float(vs[best]), float(ws[best]))
-        return Command(v_cmd, w_cmd, DRIVING, n_valid, len(vs), heading_error)
+        return Command(v_cmd, w_cmd, ControllerStatus.DRIVING, n_valid, len(vs), heading_error)

@@ -22,22 +22,13 @@ from ..grid import CostGrid
 from ..robots import RobotProfile
 from .config import PlannerConfig
 from .costs import PlanningGrid, prepare_grid
-from .dwa import BLOCKED, DRIVING, GOAL_REACHED, ROTATING, DwaController
+from .dwa import DwaController
 from .search import Plan, plan_path
+from .states import ControllerStatus, NavigatorState
 
-WAITING = "waiting_for_goal"
-NO_COSTMAP = "no_costmap"
-NO_ODOMETRY = "no_odometry"
-STALE_COSTMAP = "stale_costmap"
-STALE_ODOMETRY = "stale_odometry"
-NO_PATH = "no_path"
-CANCELLED = "cancelled"
-CONTROL_ERROR = "error"  # planning or control raised: zero velocity, reported, the node keeps running
-MOVING = (DRIVING, ROTATING)
+MOVING = (NavigatorState.DRIVING, NavigatorState.ROTATING)
 # No goal to drive to: the robot is left to other command sources.
-IDLE = (WAITING, GOAL_REACHED, CANCELLED)
-STATES = (WAITING, NO_COSTMAP, NO_ODOMETRY, STALE_COSTMAP, STALE_ODOMETRY, NO_PATH, GOAL_REACHED, BLOCKED,
-          DRIVING, ROTATING, CANCELLED, CONTROL_ERROR)
+IDLE = (NavigatorState.WAITING, NavigatorState.GOAL_REACHED, NavigatorState.CANCELLED)
 
 # A goal within this distance of the current one is the same goal re-sent (bags repeat it at 1 Hz).
 SAME_GOAL = 1e-3
@@ -47,7 +38,7 @@ SAME_GOAL = 1e-3
 class NavCommand:
     v: float
     w: float
-    state: str
+    state: NavigatorState
     detail: str = ""
 
     @property
@@ -107,7 +98,6 @@ class Navigator:
         self.goal_reached = False
         self.cancelled_goal: tuple[float, float] | None = None  # the last goal dropped by cancel_goal
         self.plan: Plan | None = None
-        self.plan_time: float | None = None
         self.last_replan_s = 0.0  # seconds the last replan took (wall clock)
 
     # -- inputs ---------------------------------------------------------------------------------
@@ -125,7 +115,7 @@ class Navigator:
         previous = self.goal if self.goal is not None else self.cancelled_goal
         if previous is not None and math.hypot(x - previous[0], y - previous[1]) < SAME_GOAL:
             return False
-        self.goal, self.goal_reached, self.plan, self.plan_time = (float(x), float(y)), False, None, None
+        self.goal, self.goal_reached, self.plan = (float(x), float(y)), False, None
         self.cancelled_goal = None
         self.controller.reset()
         return True
@@ -135,7 +125,7 @@ class Navigator:
         if self.goal is None:
             return False
         self.cancelled_goal, self.goal = self.goal, None
-        self.goal_reached, self.plan, self.plan_time = False, None, None
+        self.goal_reached, self.plan = False, None
         self.controller.reset()
         return True
 
@@ -145,17 +135,18 @@ class Navigator:
             self._pgrid = prepare_grid(self.costmap, self.config.search, self.profile)
         return self._pgrid
 
-    def input_problem(self, now: float) -> tuple[str, str] | None:
+    def input_problem(self, now: float) -> tuple[NavigatorState, str] | None:
         """(state, detail) when the costmap or odometry is missing or older than the timeout."""
         if self.costmap_time is None:
-            return NO_COSTMAP, "no costmap received"
+            return NavigatorState.NO_COSTMAP, "no costmap received"
         if self.odometry_time is None:
-            return NO_ODOMETRY, "no odometry received"
+            return NavigatorState.NO_ODOMETRY, "no odometry received"
         costmap_age, odometry_age = now - self.costmap_time, now - self.odometry_time
         if costmap_age > self.input_timeout:
-            return STALE_COSTMAP, f"costmap is {costmap_age:.2f} s old (timeout {self.input_timeout} s)"
+            return NavigatorState.STALE_COSTMAP, f"costmap is {costmap_age:.2f} s old (timeout {self.input_timeout} s)"
         if odometry_age > self.input_timeout:
-            return STALE_ODOMETRY, f"odometry is {odometry_age:.2f} s old (timeout {self.input_timeout} s)"
+            return (NavigatorState.STALE_ODOMETRY,
+                    f"odometry is {odometry_age:.2f} s old (timeout {self.input_timeout} s)")
         return None
 
     def goal_distance(self) -> float | None:
@@ -172,32 +163,34 @@ class Navigator:
         pgrid = self.planning_grid()
         plan = plan_path(pgrid, self.pose[:2], self.goal, self.config.search)
         self.last_replan_s = time.perf_counter() - start
-        self.plan, self.plan_time = plan, float(now)
+        self.plan = plan
         return plan
 
     def control(self, now: float) -> NavCommand:
         if self.goal is None:
             if self.cancelled_goal is not None:
-                return NavCommand(0.0, 0.0, CANCELLED, "goal cancelled; waiting for a new one")
-            return NavCommand(0.0, 0.0, WAITING, "no goal")
+                return NavCommand(0.0, 0.0, NavigatorState.CANCELLED, "goal cancelled; waiting for a new one")
+            return NavCommand(0.0, 0.0, NavigatorState.WAITING, "no goal")
         problem = self.input_problem(now)
         if problem is not None:
             return NavCommand(0.0, 0.0, *problem)
         if not self.goal_reached and self.goal_distance() < self.config.controller.goal_tolerance:
             self.goal_reached = True
         if self.goal_reached:
-            return NavCommand(0.0, 0.0, GOAL_REACHED, f"within {self.config.controller.goal_tolerance} m of the goal")
+            return NavCommand(0.0, 0.0, NavigatorState.GOAL_REACHED,
+                              f"within {self.config.controller.goal_tolerance} m of the goal")
         if self.plan is None:
             self.replan(now)
         if not self.plan.ok:
-            return NavCommand(0.0, 0.0, NO_PATH, self.plan.detail or self.plan.status)
+            return NavCommand(0.0, 0.0, NavigatorState.NO_PATH, self.plan.detail or self.plan.status)
         # A goal (or its snapped stand-in) is driven to and stopped at; a boundary target stands in
         # for a goal beyond the window (or cut off inside it) and moves on with the next replan.
         final = self.plan.final
         cmd = self.controller.command(self.planning_grid(), self.pose, self.velocity, self.plan.path,
                                       self.plan.target, goal_is_final=final)
-        if cmd.status == GOAL_REACHED:  # the goal was blocked: this is as close as the robot gets
+        # At the stand-in of a blocked goal: as close as the robot gets.
+        if cmd.status == ControllerStatus.GOAL_REACHED:
             self.goal_reached = True
-            return NavCommand(0.0, 0.0, GOAL_REACHED, "at the nearest free cell to the blocked goal")
+            return NavCommand(0.0, 0.0, NavigatorState.GOAL_REACHED, "at the nearest free cell to the blocked goal")
         detail = f"{cmd.valid_samples}/{cmd.samples} rollouts safe" if cmd.samples else ""
-        return NavCommand(cmd.v, cmd.w, cmd.status, detail)
+        return NavCommand(cmd.v, cmd.w, NavigatorState(cmd.status), detail)

@@ -22,22 +22,18 @@ import cv2
 import numpy as np
 from skimage.graph import MCP_Geometric
 
+from ..geometry import path_length
 from .config import SearchConfig
 from .costs import PlanningGrid
 from .smoothing import smooth_path
-
-OK = "ok"
-NO_PATH = "no_path"
-GOAL_BLOCKED = "goal_blocked"
-START_OUTSIDE = "start_outside"
-START_BLOCKED = "start_blocked"
+from .states import PlanStatus
 
 
 @dataclass
 class Plan:
-    """A search result; `path` is empty unless `status == "ok"`."""
+    """A search result; `path` is empty unless `status` is OK."""
 
-    status: str
+    status: PlanStatus
     path: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # (N, 2) smoothed world points, from the robot
     cells: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))  # least-cost (row, col) path
     cost: float = math.inf  # cost of `cells` under the step cost above
@@ -49,11 +45,11 @@ class Plan:
 
     @property
     def ok(self) -> bool:
-        return self.status == OK
+        return self.status == PlanStatus.OK
 
     @property
     def length(self) -> float:
-        return float(np.linalg.norm(np.diff(self.path, axis=0), axis=1).sum()) if len(self.path) > 1 else 0.0
+        return path_length(self.path)
 
 
 def least_cost_cells(traversal: np.ndarray, resolution: float, start: tuple[int, int],
@@ -139,13 +135,14 @@ def plan_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) -> P
     free = ~pgrid.blocked
     row, col = grid.world_to_cell(start_xy[0], start_xy[1])
     if not grid.inside(row, col):
-        return Plan(START_OUTSIDE, detail="the robot is outside the costmap")
+        return Plan(PlanStatus.START_OUTSIDE, detail="the robot is outside the costmap")
     start = (int(row), int(col))
     escaped = not free[start]
     if escaped:
         start = nearest_cell(free, start, config.start_escape_radius / res)
         if start is None:
-            return Plan(START_BLOCKED, detail=f"no free cell within {config.start_escape_radius} m of the robot")
+            return Plan(PlanStatus.START_BLOCKED,
+                        detail=f"no free cell within {config.start_escape_radius} m of the robot")
     labels = component_labels(free)
     reachable = labels == labels[start]
     grow, gcol = grid.world_to_cell(goal_xy[0], goal_xy[1])
@@ -154,14 +151,14 @@ def plan_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) -> P
     if in_window and not free[goal]:
         goal = nearest_cell(reachable, goal, config.goal_snap_radius / res)
         if goal is None:
-            return Plan(GOAL_BLOCKED, goal_in_window=True,
+            return Plan(PlanStatus.GOAL_BLOCKED, goal_in_window=True,
                         detail="the goal is blocked and no reachable free cell lies within "
                                f"{config.goal_snap_radius} m")
         moved = True
     elif in_window and not reachable[goal]:
         border = np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]])
         if labels[goal] not in border:
-            return Plan(NO_PATH, goal_in_window=True, detail="the goal is walled off from the robot")
+            return Plan(PlanStatus.NO_PATH, goal_in_window=True, detail="the goal is walled off from the robot")
         final = False  # cut off inside the window, but its side may connect beyond it
     if final:
         cells, cost = least_cost_cells(pgrid.traversal, res, start, goal)
@@ -171,10 +168,11 @@ def plan_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) -> P
         goal = boundary_cell(pgrid, start_xy, goal_xy, cumulative)
         moved = True
         if goal is None:
-            return Plan(NO_PATH, goal_in_window=in_window, detail="no reachable boundary cell towards the goal")
+            return Plan(PlanStatus.NO_PATH, goal_in_window=in_window,
+                        detail="no reachable boundary cell towards the goal")
         cells, cost = np.asarray(mcp.traceback(goal), np.int64), float(cumulative[goal])
     if not len(cells):  # cannot happen for a reachable goal; kept as a result, not an exception
-        return Plan(NO_PATH, goal_in_window=in_window, detail="the search found no path")
+        return Plan(PlanStatus.NO_PATH, goal_in_window=in_window, detail="the search found no path")
     gx, gy = grid.cell_to_world(goal[0], goal[1])
     target = (float(goal_xy[0]), float(goal_xy[1])) if not moved else (float(gx), float(gy))
     cx, cy = grid.cell_to_world(cells[:, 0], cells[:, 1])
@@ -183,4 +181,4 @@ def plan_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) -> P
     head = [np.asarray(start_xy, float)[:2]] + ([centres[0]] if escaped else [])
     points = np.vstack(head + [centres[1:-1], np.asarray([target], float)])
     path = smooth_path(points, pgrid, config)
-    return Plan(OK, path, cells, cost, target, in_window, moved, final)
+    return Plan(PlanStatus.OK, path, cells, cost, target, in_window, moved, final)

@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from ..geometry import arc_lengths
 from .config import SearchConfig
 from .costs import PlanningGrid
 
@@ -22,7 +23,7 @@ def resample(points: np.ndarray, spacing: float) -> np.ndarray:
     points = np.asarray(points, float)
     if len(points) < 2:
         return points.copy()
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    arc = arc_lengths(points)
     if arc[-1] < 1e-12:
         return points[[0, -1]].copy()
     even = np.linspace(0.0, arc[-1], max(2, int(math.ceil(arc[-1] / spacing)) + 1))

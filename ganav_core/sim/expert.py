@@ -14,6 +14,8 @@ import numpy as np
 from skimage.graph import MCP_Geometric
 
 from ..errors import GanavError
+from ..geometry import arc_lengths
+from ..geometry import path_length as path_length  # the route's length, for the bag maker and tests
 from ..groups import RUGD_CLASS_ID
 from ..robots import RobotProfile
 from .transforms import Pose2D, wrap_angle
@@ -108,8 +110,7 @@ def expert_route(world: World, profile: RobotProfile, start: Pose2D | None = Non
 
 def smooth_path(points: np.ndarray, spacing: float = 0.25, window: int = 5) -> np.ndarray:
     """Resample a polyline evenly and smooth it with a moving average (end points kept)."""
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    arc = arc_lengths(points)
     if arc[-1] < 1e-9:
         return points[:1].copy()
     even = np.linspace(0.0, arc[-1], max(2, int(math.ceil(arc[-1] / spacing)) + 1))
@@ -119,10 +120,6 @@ def smooth_path(points: np.ndarray, spacing: float = 0.25, window: int = 5) -> n
         padded = np.pad(out, ((window // 2, window // 2), (0, 0)), mode="edge")
         out[1:-1] = np.stack([np.convolve(padded[:, k], kernel, mode="valid") for k in range(2)], 1)[1:-1]
     return out
-
-
-def path_length(points: np.ndarray) -> float:
-    return float(np.linalg.norm(np.diff(points, axis=0), axis=1).sum()) if len(points) > 1 else 0.0
 
 
 @dataclass(frozen=True)
@@ -176,8 +173,7 @@ class PathFollower:
 
 def route_point(path: np.ndarray, fraction: float) -> tuple[float, float, float]:
     """(x, y, heading) at `fraction` (0..1) of a path's length."""
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    arc = arc_lengths(path)
     i = int(np.clip(np.searchsorted(arc, fraction * arc[-1]), 1, len(path) - 1))
     (x0, y0), (x1, y1) = path[i - 1], path[i]
     return float(x1), float(y1), float(np.arctan2(y1 - y0, x1 - x0))

@@ -11,6 +11,7 @@ import cv2
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..geometry import arc_lengths
 from ..groups import RUGD_CLASS_ID
 from .noise import fractal_noise
 from .world import KIND_ID
@@ -79,8 +80,7 @@ def curved_route(rng, start, goal, bulge: float, wiggle: float, spacing: float) 
         np.sin(3 * np.pi * s + phase[0]) + 0.5 * np.sin(7 * np.pi * s + phase[1]))
     pts = start + s[:, None] * chord + offset[:, None] * normal
     # Resample evenly by arc length.
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    arc = arc_lengths(pts)
     even = np.arange(0.0, arc[-1], spacing)
     return np.stack([np.interp(even, arc, pts[:, 0]), np.interp(even, arc, pts[:, 1])], 1)
 
@@ -94,8 +94,7 @@ def rasterise_route(canvas: Canvas, points: np.ndarray, corridor: float) -> Rout
     distance = cv2.distanceTransform(image, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * canvas.resolution
     along = np.full(distance.shape, -1.0, np.float32)
     near = distance < corridor
-    seg = np.linalg.norm(np.diff(points, axis=0), axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    arc = arc_lengths(points)
     tree = cKDTree(points)
     d, nearest = tree.query(np.stack([canvas.x[near], canvas.y[near]], 1))
     distance[near] = d  # exact near the route

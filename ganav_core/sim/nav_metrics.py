@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..geometry import arc_lengths
+from ..geometry import path_length as path_length  # a trajectory's driven length, for the demo and tests
 from ..groups import RUGD_6_GROUPS
 from .world import World
 
@@ -27,11 +29,6 @@ def most_navigable_classes(world: World, min_share: float = 0.1) -> np.ndarray:
     return np.zeros(0, np.uint8)
 
 
-def path_length(xy: np.ndarray) -> float:
-    xy = np.asarray(xy, float).reshape(-1, 2)
-    return float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum()) if len(xy) > 1 else 0.0
-
-
 def trajectory_selection(world: World, xy: np.ndarray, classes: np.ndarray | None = None) -> float:
     """Share (0..1) of the driven length on the most navigable surface (segment midpoints)."""
     xy = np.asarray(xy, float).reshape(-1, 2)
@@ -54,7 +51,7 @@ def trajectory_roughness(xyz: np.ndarray, spacing: float = 0.1) -> float:
     xyz = np.asarray(xyz, float).reshape(-1, 3)
     if len(xyz) < 2:
         return float("nan")
-    arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xyz[:, :2], axis=0), axis=1))])
+    arc = arc_lengths(xyz[:, :2])
     if arc[-1] < 2 * spacing:
         return float("nan")
     moved = np.concatenate([[True], np.diff(arc) > 1e-9])  # standing still adds no samples

@@ -1,6 +1,6 @@
 """Pictures of a world: a top-down map with obstacles and the expert route, label overlays.
 
-`write_preview` makes the README images: one rendered frame, its ground-truth overlay and the
+`write_preview` makes the documentation images: one rendered frame, its ground-truth overlay and the
 top-down map of the same world with the expert route.
 """
 from __future__ import annotations
@@ -10,6 +10,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..geometry import arc_lengths
 from ..groups import GROUPS, RUGD_CLASSES
 from ..groups.grouping import overlay as blend
 from ..robots import load_robot
@@ -76,8 +77,7 @@ def top_down_map(world: World, path: np.ndarray | None = None, pixels_per_m: flo
 
 def pose_on_route(world: World, path: np.ndarray, distance: float, half_x: float, half_y: float) -> Pose3D:
     """The robot pose `distance` metres along a path, facing along it, resting on the terrain."""
-    seg = np.linalg.norm(np.diff(path, axis=0), axis=1)
-    arc = np.concatenate([[0.0], np.cumsum(seg)])
+    arc = arc_lengths(path)
     i = int(np.clip(np.searchsorted(arc, distance), 1, len(path) - 1))
     x, y = path[i - 1]
     ahead = path[min(len(path) - 1, i + 4)]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -31,12 +32,17 @@ class OdometryNoise:
         return any(v > 0 for v in (self.linear_scale_std, self.angular_scale_std, self.linear_std, self.angular_std))
 
 
+class SimEventKind(StrEnum):
+    COLLISION = "collision"  # the detail names the obstacle's kind and index
+    WATER = "water"  # the robot drove into water
+
+
 @dataclass(frozen=True)
 class SimEvent:
-    """Something the run reports: `collision` (with obstacle index and kind) or `water`."""
+    """Something the run reports: a collision or driving into water."""
 
     time: float
-    kind: str
+    kind: SimEventKind
     x: float
     y: float
     detail: str = ""
@@ -120,11 +126,11 @@ class RobotSimulator:
 
     @property
     def collided(self) -> bool:
-        return any(e.kind == "collision" for e in self.events)
+        return any(e.kind == SimEventKind.COLLISION for e in self.events)
 
     @property
     def entered_water(self) -> bool:
-        return any(e.kind == "water" for e in self.events)
+        return any(e.kind == SimEventKind.WATER for e in self.events)
 
     def _attitude(self, x: float, y: float, yaw: float) -> tuple[float, float, float]:
         return terrain_attitude(self.world, x, y, yaw, self._foot)
@@ -170,7 +176,7 @@ class RobotSimulator:
             # Blocked: stay put and stop. One event per contact, until the robot backs off 10 cm.
             for index in sorted(hits - self._touching):
                 kind = self.world.obstacles.kind_name(index)
-                new_events.append(SimEvent(self.time, "collision", x, y, f"{kind} {index}"))
+                new_events.append(SimEvent(self.time, SimEventKind.COLLISION, x, y, f"{kind} {index}"))
             self._touching |= hits
             self.v = self.w = 0.0
         else:
@@ -180,7 +186,7 @@ class RobotSimulator:
             self._touching &= self._contacts(self.x, self.y, self.yaw, margin=0.1)
         wet = self._on_water(self.x, self.y, self.yaw)
         if wet and not self.in_water:
-            new_events.append(SimEvent(self.time, "water", self.x, self.y))
+            new_events.append(SimEvent(self.time, SimEventKind.WATER, self.x, self.y))
         self.in_water = wet
         self._integrate_odometry(dt)
         self.events.extend(new_events)
