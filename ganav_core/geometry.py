@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import GanavError
-from .robots import CameraMount, CameraSpec, LidarMount
+from .robots import LENS_MODELS, CameraMount, CameraSpec, LidarMount, check_lens
 
 # Optical axes (x right, y down, z forward) as columns in a body frame (x forward, y left, z up).
 BODY_FROM_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -26,7 +26,12 @@ BODY_FROM_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0
 
 @dataclass(frozen=True)
 class CameraModel:
-    """A pinhole camera without distortion: image size and K."""
+    """A camera: image size, K and the lens (CameraInfo's `distortion_model` and D).
+
+    Lens models as ROS's image_geometry and OpenCV define them, on normalised coordinates
+    (x, y) = (X / Z, Y / Z) of an optical-frame point: `plumb_bob` (k1 k2 p1 p2 k3) and
+    `rational_polynomial` (k1 k2 p1 p2 k3 k4 k5 k6) as cv2.projectPoints, `equidistant`
+    (k1 k2 k3 k4) as cv2.fisheye.projectPoints; `none` is a pinhole."""
 
     width: int
     height: int
@@ -34,6 +39,8 @@ class CameraModel:
     fy: float
     cx: float
     cy: float
+    distortion_model: str = "none"
+    distortion: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         if self.width <= 0 or self.height <= 0:
@@ -41,22 +48,71 @@ class CameraModel:
         values = (self.fx, self.fy, self.cx, self.cy)
         if not all(math.isfinite(v) for v in values) or self.fx <= 0 or self.fy <= 0:
             raise GanavError(f"camera intrinsics fx={self.fx}, fy={self.fy}, cx={self.cx}, cy={self.cy} are not valid")
+        check_lens(self.distortion_model, self.distortion)
+        need = LENS_MODELS[self.distortion_model]
+        coefficients = tuple(float(c) for c in self.distortion[:need])
+        if not all(math.isfinite(c) for c in coefficients):
+            raise GanavError(f"distortion coefficients {list(self.distortion)} are not finite")
+        object.__setattr__(self, "distortion", coefficients)
+        if not any(coefficients):  # all-zero coefficients are a pinhole, whatever the model's name
+            object.__setattr__(self, "distortion_model", "none")
+            object.__setattr__(self, "distortion", ())
+
+    @property
+    def is_distorted(self) -> bool:
+        return self.distortion_model != "none"
 
     @classmethod
-    def from_k(cls, k: Sequence[float], width: int, height: int) -> CameraModel:
-        """From CameraInfo's row-major 3x3 K and image size (skew is not supported)."""
+    def from_k(cls, k: Sequence[float], width: int, height: int, distortion_model: str = "none",
+               distortion: Sequence[float] = ()) -> CameraModel:
+        """From CameraInfo's row-major 3x3 K, image size and lens (skew is not supported)."""
         k = np.asarray(k, np.float64).reshape(-1)
         if k.size != 9:
             raise GanavError(f"K must have 9 values, got {k.size}")
         if abs(k[1]) > 1e-9 or abs(k[3]) > 1e-9 or abs(k[6]) > 1e-9 or abs(k[7]) > 1e-9 or abs(k[8] - 1.0) > 1e-9:
             raise GanavError("K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]]")
-        return cls(int(width), int(height), float(k[0]), float(k[4]), float(k[2]), float(k[5]))
+        return cls(int(width), int(height), float(k[0]), float(k[4]), float(k[2]), float(k[5]),
+                   distortion_model or "none", tuple(float(d) for d in distortion))
 
     @classmethod
     def from_spec(cls, spec: CameraSpec) -> CameraModel:
-        """From a robot profile's camera: square pixels, principal point at the image centre."""
+        """From a robot profile's camera: square pixels, principal point at the image centre, its lens."""
         fx = (spec.width / 2.0) / math.tan(math.radians(spec.horizontal_fov_deg) / 2.0)
-        return cls(spec.width, spec.height, fx, fx, (spec.width - 1) / 2.0, (spec.height - 1) / 2.0)
+        return cls(spec.width, spec.height, fx, fx, (spec.width - 1) / 2.0, (spec.height - 1) / 2.0,
+                   spec.distortion_model, spec.distortion)
+
+    def pinhole(self) -> CameraModel:
+        """The same K without the lens."""
+        return CameraModel(self.width, self.height, self.fx, self.fy, self.cx, self.cy)
+
+    def distort(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Normalised pinhole coordinates -> normalised coordinates through the lens (vectorised;
+        the inputs are returned unchanged for a pinhole)."""
+        if not self.is_distorted:
+            return x, y
+        d = self.distortion
+        if self.distortion_model == "equidistant":
+            k1, k2, k3, k4 = d
+            r = np.hypot(x, y)
+            theta = np.arctan(r)
+            t2 = theta * theta
+            theta_d = theta * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4))))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                scale = np.where(r > 1e-12, theta_d / r, 1.0)
+            return x * scale, y * scale
+        k1, k2, p1, p2, k3 = d[:5]
+        k4, k5, k6 = d[5:8] if self.distortion_model == "rational_polynomial" else (0.0, 0.0, 0.0)
+        r2 = x * x + y * y
+        radial = (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+        xy = x * y
+        xd = x * radial + 2.0 * p1 * xy + p2 * (r2 + 2.0 * x * x)
+        yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * xy
+        return xd, yd
+
+    def pixels(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Pixel coordinates (u, v) of normalised pinhole coordinates, through the lens."""
+        xd, yd = self.distort(x, y)
+        return self.fx * xd + self.cx, self.fy * yd + self.cy
 
     @property
     def K(self) -> np.ndarray:
@@ -68,9 +124,10 @@ class CameraModel:
         return np.hstack([self.K, np.zeros((3, 1))])
 
     def project(self, points_optical: np.ndarray) -> np.ndarray:
-        """(N, 2) pixel coordinates (u, v) of (N, 3) optical-frame points with z > 0."""
+        """(N, 2) pixel coordinates (u, v) of (N, 3) optical-frame points with z > 0, through the lens."""
         p = np.asarray(points_optical, np.float64)
-        return np.stack([self.fx * p[:, 0] / p[:, 2] + self.cx, self.fy * p[:, 1] / p[:, 2] + self.cy], 1)
+        u, v = self.pixels(p[:, 0] / p[:, 2], p[:, 1] / p[:, 2])
+        return np.stack([u, v], 1)
 
 
 def rotation_rpy(roll: float, pitch: float, yaw: float) -> np.ndarray:
@@ -123,22 +180,27 @@ def planar_pose_matrix(x: float, y: float, yaw: float, z: float = 0.0) -> np.nda
 
 
 def base_from_camera(mount: CameraMount) -> np.ndarray:
-    """4x4 transform of camera_optical in base_link."""
-    body = rotation_rpy(mount.roll_rad, mount.pitch_down_rad, mount.yaw_rad)
-    return rigid(body @ BODY_FROM_OPTICAL, [mount.x, mount.y, mount.height])
+    """4x4 transform of the camera's optical frame in base_link."""
+    return rigid(np.asarray(mount.rotation, np.float64) @ BODY_FROM_OPTICAL, [mount.x, mount.y, mount.z])
 
 
 def base_from_lidar(mount: LidarMount) -> np.ndarray:
-    """4x4 transform of the lidar frame in base_link."""
-    rotation = rotation_rpy(math.radians(mount.roll_deg), math.radians(mount.pitch_deg), math.radians(mount.yaw_deg))
-    return rigid(rotation, [mount.x, mount.y, mount.z])
+    """4x4 transform of the LiDAR's frame in base_link."""
+    return rigid(np.asarray(mount.rotation, np.float64), [mount.x, mount.y, mount.z])
 
 
-def ground_to_image(camera: CameraModel, base_T_camera: np.ndarray) -> np.ndarray:
-    """3x3 homography from base_link ground points (X, Y, 1) to homogeneous pixels (unnormalised)."""
+def ground_to_normalised(base_T_camera: np.ndarray, ground_z: float = 0.0) -> np.ndarray:
+    """3x3 homography from ground points (X, Y, 1) on the plane z = ground_z of base_link to
+    homogeneous normalised camera coordinates (before the lens and K)."""
     camera_T_base = invert_rigid(base_T_camera)
-    columns = np.stack([camera_T_base[:3, 0], camera_T_base[:3, 1], camera_T_base[:3, 3]], 1)
-    return camera.K @ columns
+    r, t = camera_T_base[:3, :3], camera_T_base[:3, 3]
+    return np.stack([r[:, 0], r[:, 1], t + ground_z * r[:, 2]], 1)
+
+
+def ground_to_image(camera: CameraModel, base_T_camera: np.ndarray, ground_z: float = 0.0) -> np.ndarray:
+    """3x3 homography from ground points (X, Y, 1) on base_link's plane z = ground_z to homogeneous
+    pixels (unnormalised) of the camera's pinhole part (K only: a lens bends it, see CameraModel)."""
+    return camera.K @ ground_to_normalised(base_T_camera, ground_z)
 
 
 def image_to_ground(camera: CameraModel, base_T_camera: np.ndarray) -> np.ndarray:

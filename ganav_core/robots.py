@@ -5,9 +5,13 @@ A robot file (`params/robots/<name>.yaml`) has one section per concern; this mod
 components add their own sections (step limits, group costs...) and read them with
 `load_robot_section(name, Cls, "section")`; `command` (the velocity command the base takes) is one.
 
-Frames: `base_link` sits on the ground under the robot's centre (x forward, y left, z up), so a
-mount `height`/`z` is the height above flat ground. Mount angles are in degrees in the YAML;
-the `*_rad` properties give radians.
+Frames (REP-103/105): `robot.base_frame` (base_link) is the robot's body frame, x forward, y left,
+z up, `robot.base_height` metres above flat ground (0 where base_link sits on the ground; Clearpath's
+sits higher). Mounts give each sensor's position (`x`, `y`, `z` in base_link) and rotation (roll,
+pitch, yaw in degrees over the full circle, applied as Rz(yaw) Ry(pitch) Rx(roll), or a
+`quaternion` [x, y, z, w] instead), and `frame`: the frame id the sensor's messages carry. The
+camera mount describes the camera body (x forward); its messages are in the optical frame
+(z forward, x right, y down) at the same place.
 """
 from __future__ import annotations
 
@@ -41,40 +45,66 @@ class RobotLimits:
     wheel_radius: float = field(metadata=_POSITIVE)
     # Obstacles lower than this (small rocks) pass under the chassis instead of colliding.
     ground_clearance: float = field(default=0.08, metadata={"min": 0.0, "max": 1.0})
+    base_frame: str = "base_link"  # the body frame odometry, mounts and commands refer to
+    # base_frame's height above flat ground (Clearpath J100: 0.0655, the base_footprint offset).
+    base_height: float = field(default=0.0, metadata={"min": 0.0, "max": 3.0})
+
+
+# CameraInfo distortion models (sensor_msgs/distortion_models.hpp) and their number of coefficients.
+LENS_MODELS = {"none": 0, "plumb_bob": 5, "rational_polynomial": 8, "equidistant": 4}
+
+_ANGLE = {"min": -360.0, "max": 360.0}
 
 
 @dataclass(frozen=True)
 class CameraSpec:
-    """The `camera:` section: a pinhole camera without distortion."""
+    """The `camera:` section: size, field of view (fx = fy, principal point at the centre) and lens.
+
+    `distortion_model` and `distortion` (CameraInfo's `distortion_model` and D) describe the lens; the
+    simulator renders through it and the costmap uses it when no CameraInfo arrives."""
 
     width: int = field(default=640, metadata={"min": 8, "max": 8192})
     height: int = field(default=480, metadata={"min": 8, "max": 8192})
     horizontal_fov_deg: float = field(default=70.0, metadata={"min": 5.0, "max": 170.0})
     rate_hz: float = field(default=10.0, metadata={"min": 0.1, "max": 200.0})
+    distortion_model: Literal["none", "plumb_bob", "rational_polynomial", "equidistant"] = "none"
+    distortion: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        check_lens(self.distortion_model, self.distortion)
+
+
+def check_lens(model: str, coefficients) -> None:
+    """A known model with its number of coefficients; extra coefficients must be zero (drivers pad D)."""
+    if model not in LENS_MODELS:
+        raise ConfigError(f"distortion_model {model!r} is not supported; use one of {', '.join(LENS_MODELS)}")
+    need = LENS_MODELS[model]
+    coefficients = tuple(coefficients)
+    if len(coefficients) < need or any(coefficients[need:]):
+        raise ConfigError(f"distortion: the {model} model takes {need} coefficients, got {len(coefficients)}")
 
 
 @dataclass(frozen=True)
 class CameraMount:
-    """The `camera_mount:` section: the camera body in base_link (pitch_down_deg > 0 looks down)."""
+    """The `camera_mount:` section: the camera body (x forward) in base_link; a positive
+    `pitch_down_deg` (REP-103 pitch) looks down. `frame` is the optical frame its images carry."""
 
     x: float = 0.0
     y: float = 0.0
-    height: float = field(default=0.5, metadata={"min": 0.05, "max": 5.0})
-    pitch_down_deg: float = field(default=10.0, metadata={"min": -45.0, "max": 80.0})
-    yaw_deg: float = field(default=0.0, metadata={"min": -180.0, "max": 180.0})
-    roll_deg: float = field(default=0.0, metadata={"min": -45.0, "max": 45.0})
+    z: float = field(default=0.5, metadata={"min": -5.0, "max": 5.0})
+    pitch_down_deg: float = field(default=10.0, metadata=_ANGLE)
+    yaw_deg: float = field(default=0.0, metadata=_ANGLE)
+    roll_deg: float = field(default=0.0, metadata=_ANGLE)
+    quaternion: tuple[float, float, float, float] | None = None  # x, y, z, w; replaces the angles
+    frame: str = "camera_optical"
+
+    def __post_init__(self) -> None:
+        _check_mount(self.quaternion, self.frame)
 
     @property
-    def pitch_down_rad(self) -> float:
-        return math.radians(self.pitch_down_deg)
-
-    @property
-    def yaw_rad(self) -> float:
-        return math.radians(self.yaw_deg)
-
-    @property
-    def roll_rad(self) -> float:
-        return math.radians(self.roll_deg)
+    def rotation(self) -> tuple[tuple[float, ...], ...]:
+        """The body's 3x3 rotation in base_link, row by row."""
+        return _mount_rotation(self.quaternion, self.roll_deg, self.pitch_down_deg, self.yaw_deg)
 
 
 @dataclass(frozen=True)
@@ -99,14 +129,51 @@ class LidarSpec:
 
 @dataclass(frozen=True)
 class LidarMount:
-    """The `lidar_mount:` section: the `lidar` frame in base_link (z = height above ground)."""
+    """The `lidar_mount:` section: the LiDAR's frame (`frame`, the one its clouds carry) in base_link."""
 
     x: float = 0.0
     y: float = 0.0
-    z: float = field(default=0.6, metadata={"min": 0.05, "max": 5.0})
-    roll_deg: float = field(default=0.0, metadata={"min": -45.0, "max": 45.0})
-    pitch_deg: float = field(default=0.0, metadata={"min": -45.0, "max": 45.0})
-    yaw_deg: float = field(default=0.0, metadata={"min": -180.0, "max": 180.0})
+    z: float = field(default=0.6, metadata={"min": -5.0, "max": 5.0})
+    roll_deg: float = field(default=0.0, metadata=_ANGLE)
+    pitch_deg: float = field(default=0.0, metadata=_ANGLE)
+    yaw_deg: float = field(default=0.0, metadata=_ANGLE)
+    quaternion: tuple[float, float, float, float] | None = None  # x, y, z, w; replaces the angles
+    frame: str = "lidar"
+
+    def __post_init__(self) -> None:
+        _check_mount(self.quaternion, self.frame)
+
+    @property
+    def rotation(self) -> tuple[tuple[float, ...], ...]:
+        """The LiDAR frame's 3x3 rotation in base_link, row by row."""
+        return _mount_rotation(self.quaternion, self.roll_deg, self.pitch_deg, self.yaw_deg)
+
+
+def _check_mount(quaternion, frame: str) -> None:
+    if quaternion is not None:
+        norm = math.sqrt(sum(q * q for q in quaternion))
+        if not math.isfinite(norm) or norm < 1e-6:
+            raise ConfigError(f"quaternion {list(quaternion)} has no usable norm")
+    if not frame.strip():
+        raise ConfigError("frame must name the frame the sensor's messages carry")
+
+
+def _mount_rotation(quaternion, roll_deg: float, pitch_deg: float, yaw_deg: float):
+    """Rz(yaw) Ry(pitch) Rx(roll), or the (normalised) quaternion's rotation; plain tuples so this
+    module stays free of numpy (ganav_core.geometry turns them into arrays)."""
+    if quaternion is not None:
+        x, y, z, w = quaternion
+        n = math.sqrt(x * x + y * y + z * z + w * w)
+        x, y, z, w = x / n, y / n, z / n, w / n
+        return ((1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
+                (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
+                (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
+    cr, sr = math.cos(math.radians(roll_deg)), math.sin(math.radians(roll_deg))
+    cp, sp = math.cos(math.radians(pitch_deg)), math.sin(math.radians(pitch_deg))
+    cy, sy = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
+    return ((cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr),
+            (sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr),
+            (-sp, cp * sr, cp * cr))
 
 
 @dataclass(frozen=True)
@@ -177,6 +244,14 @@ class RobotProfile:
     @property
     def wheel_radius(self) -> float:
         return self.limits.wheel_radius
+
+    @property
+    def base_frame(self) -> str:
+        return self.limits.base_frame
+
+    @property
+    def base_height(self) -> float:
+        return self.limits.base_height
 
     @property
     def circumscribed_radius(self) -> float:

@@ -1,5 +1,6 @@
 """Group masks onto the grid: oracle tests against the synthetic world's ground-truth class map."""
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -61,7 +62,7 @@ def test_projected_mask_agrees_with_ground_truth_on_flat_ground_within_8_m(flat_
 
 def test_pixels_above_the_horizon_and_beyond_max_range_are_never_projected():
     costmap = _costmap(max_range=6.0)
-    pitch = JACKAL.camera_mount.pitch_down_rad
+    pitch = math.radians(JACKAL.camera_mount.pitch_down_deg)
     horizon_v = CAMERA.cy - CAMERA.fy * np.tan(pitch)  # level camera body, ground plane ahead
     mask = np.full((CAMERA.height, CAMERA.width), 1, np.uint8)  # smooth below the horizon
     mask[: int(np.ceil(horizon_v)) + 1] = 4  # forbidden on and above it

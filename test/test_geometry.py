@@ -22,8 +22,8 @@ from ganav_core.sim.camera import base_to_optical, camera_intrinsics
 from ganav_core.sim.transforms import Pose3D, quaternion_from_rotation
 
 MOUNTS = [
-    CameraMount(x=0.15, y=0.0, height=0.45, pitch_down_deg=10.0),
-    CameraMount(x=0.35, y=-0.1, height=0.8, pitch_down_deg=25.0, yaw_deg=12.0, roll_deg=4.0),
+    CameraMount(x=0.15, y=0.0, z=0.45, pitch_down_deg=10.0),
+    CameraMount(x=0.35, y=-0.1, z=0.8, pitch_down_deg=25.0, yaw_deg=12.0, roll_deg=4.0),
 ]
 
 

@@ -31,7 +31,7 @@ def independent_extrinsics(pose: Pose3D, mount: CameraMount):
     r_wb = Rotation.from_euler("ZYX", [pose.yaw, pose.pitch, pose.roll]).as_matrix()
     r_bc = Rotation.from_euler("ZYX", np.radians([mount.yaw_deg, mount.pitch_down_deg, mount.roll_deg])).as_matrix()
     r_wo = r_wb @ r_bc @ OPTICAL_IN_BODY
-    origin = np.array([pose.x, pose.y, pose.z]) + r_wb @ np.array([mount.x, mount.y, mount.height])
+    origin = np.array([pose.x, pose.y, pose.z]) + r_wb @ np.array([mount.x, mount.y, mount.z])
     return r_wo, origin
 
 
@@ -46,7 +46,7 @@ def test_intrinsics_match_the_field_of_view():
 def test_flat_ground_pixels_hit_the_analytic_point_and_carry_its_class(roll, pitch, yaw):
     world = make_test_world()
     spec = CameraSpec(160, 120, 70.0)
-    mount = CameraMount(x=0.2, y=0.05, height=0.6, pitch_down_deg=12.0, yaw_deg=5.0, roll_deg=2.0)
+    mount = CameraMount(x=0.2, y=0.05, z=0.6, pitch_down_deg=12.0, yaw_deg=5.0, roll_deg=2.0)
     pose = Pose3D(25.0, 30.0, 0.0, roll, pitch, yaw)
     renderer = CameraRenderer(world, spec, mount)
     _, classes = renderer.render(pose)
@@ -73,7 +73,7 @@ def test_flat_ground_pixels_hit_the_analytic_point_and_carry_its_class(roll, pit
 def test_a_world_point_projects_where_its_class_is_rendered():
     world = make_test_world()
     spec = CameraSpec(320, 240, 70.0)
-    mount = CameraMount(x=0.15, height=0.45, pitch_down_deg=10.0)
+    mount = CameraMount(x=0.15, z=0.45, pitch_down_deg=10.0)
     pose = Pose3D(20.0, 30.0, 0.0, 0.04, -0.03, 0.25)
     renderer = CameraRenderer(world, spec, mount)
     _, classes = renderer.render(pose)
@@ -146,7 +146,7 @@ def test_a_known_tree_appears_where_it_should_in_camera_and_lidar():
     radius, distance = 0.3, 8.0
     world = make_test_world(obstacles=[tree(28.0, 30.0, radius, height=9.0)])
     spec = CameraSpec(640, 480, 70.0)
-    renderer = CameraRenderer(world, spec, CameraMount(x=0.0, height=0.5, pitch_down_deg=0.0))
+    renderer = CameraRenderer(world, spec, CameraMount(x=0.0, z=0.5, pitch_down_deg=0.0))
     _, classes = renderer.render(Pose3D(20.0, 30.0, 0.0))
     k = renderer.intrinsics
     half_width = k.fx * math.tan(math.asin(radius / distance))
@@ -177,7 +177,7 @@ def test_a_known_tree_appears_where_it_should_in_camera_and_lidar():
 
 def test_a_pole_hides_the_ground_behind_it_in_the_depth_order():
     world = make_test_world(obstacles=[pole(24.0, 30.0, 0.1, height=3.0)])
-    renderer = CameraRenderer(world, CameraSpec(160, 120, 70.0), CameraMount(height=0.5, pitch_down_deg=5.0))
+    renderer = CameraRenderer(world, CameraSpec(160, 120, 70.0), CameraMount(z=0.5, pitch_down_deg=5.0))
     _, classes = renderer.render(Pose3D(20.0, 30.0, 0.0))
     column = classes[:, 80]
     # Rows 20..60 look at the pole 4 m ahead (its foot is at row 63.7); below it, the ground.

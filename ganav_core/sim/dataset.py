@@ -127,7 +127,7 @@ def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width
                     renderers = {}
                 profile = profiles[int(rng.integers(0, 2))]
                 mount = profile.camera_mount
-                mount = CameraMount(x=mount.x, y=mount.y, height=mount.height * rng.uniform(0.85, 1.2),
+                mount = CameraMount(x=mount.x, y=mount.y, z=mount.z * rng.uniform(0.85, 1.2),
                                     pitch_down_deg=mount.pitch_down_deg + rng.uniform(-5.0, 6.0),
                                     roll_deg=rng.normal(0.0, 1.0))
                 fov = float(rng.choice([60.0, 70.0, 70.0, 80.0]))

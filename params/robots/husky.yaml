@@ -22,7 +22,7 @@ camera:
 camera_mount:                  # camera body in base_link
   x: 0.35
   y: 0.0
-  height: 0.8                  # m above the ground
+  z: 0.8                       # m in base_link (base_link is on the ground here)
   pitch_down_deg: 12.0
   yaw_deg: 0.0
   roll_deg: 0.0
