@@ -5,20 +5,27 @@ z up; `camera_optical` has z forward, x right, y down; `lidar` is a body frame. 
 are Rz(yaw) Ry(pitch) Rx(roll); a positive camera `pitch_down_deg` turns the view towards the
 ground. Pixel centres are at integer coordinates (OpenCV), as in CameraInfo's K.
 
-The ground plane is base_link's z = 0 plane. A ground point (X, Y) reaches pixel
-`H @ (X, Y, 1)` with `H = K [r1 r2 t]`, where r1, r2, t are the first two columns and the
-translation of the optical-from-base transform; pixels above the horizon have no ground point.
+The ground is the plane z = ground_z of base_link: 0 where base_link sits on the ground, the
+robot's `-base_height` where it sits above it. A ground point (X, Y) reaches the normalised
+camera coordinates `N @ (X, Y, 1)` with `N = [r1 r2 t + ground_z r3]`, where r1, r2, r3 are the
+columns and t the translation of the optical-from-base transform, and a pinhole's pixel
+`K N @ (X, Y, 1)`; a lens bends the normalised coordinates first (CameraModel.pixels). Pixels
+above the horizon have no ground point.
 """
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from .errors import GanavError
 from .robots import LENS_MODELS, CameraMount, CameraSpec, LidarMount, check_lens
+
+# Angles off the optical axis, over [0, 90) degrees, at which a lens's radial mapping is sampled.
+LENS_PROFILE_SAMPLES = 16384
 
 # Optical axes (x right, y down, z forward) as columns in a body frame (x forward, y left, z up).
 BODY_FROM_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -54,7 +61,9 @@ class CameraModel:
         if not all(math.isfinite(c) for c in coefficients):
             raise GanavError(f"distortion coefficients {list(self.distortion)} are not finite")
         object.__setattr__(self, "distortion", coefficients)
-        if not any(coefficients):  # all-zero coefficients are a pinhole, whatever the model's name
+        # All-zero polynomial coefficients are a pinhole; an equidistant lens without them still maps
+        # angles to radii (r = theta, as cv2.fisheye does), so it stays a lens.
+        if not any(coefficients) and self.distortion_model != "equidistant":
             object.__setattr__(self, "distortion_model", "none")
             object.__setattr__(self, "distortion", ())
 
@@ -108,6 +117,57 @@ class CameraModel:
         xd = x * radial + 2.0 * p1 * xy + p2 * (r2 + 2.0 * x * x)
         yd = y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * xy
         return xd, yd
+
+    def distorted_radius(self, r: np.ndarray) -> np.ndarray:
+        """The radial part of the lens: the normalised radius through the lens of pinhole radius `r`
+        (tangential terms left out; `r` itself for a pinhole)."""
+        r = np.asarray(r, np.float64)
+        if not self.is_distorted:
+            return r
+        d = self.distortion
+        if self.distortion_model == "equidistant":
+            k1, k2, k3, k4 = d
+            theta = np.arctan(r)
+            t2 = theta * theta
+            return theta * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4))))
+        k1, k2, _p1, _p2, k3 = d[:5]
+        k4, k5, k6 = d[5:8] if self.distortion_model == "rational_polynomial" else (0.0, 0.0, 0.0)
+        r2 = r * r
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            return r * (1.0 + r2 * (k1 + r2 * (k2 + r2 * k3))) / (1.0 + r2 * (k4 + r2 * (k5 + r2 * k6)))
+
+    @cached_property
+    def _radial_profile(self) -> tuple[np.ndarray, np.ndarray]:
+        """(angles off the optical axis, distorted radii) over [0, 90) degrees, up to the last angle
+        where the lens's radial mapping still increases."""
+        theta = np.linspace(0.0, 0.5 * math.pi, LENS_PROFILE_SAMPLES + 1)[:-1]
+        radius = self.distorted_radius(np.tan(theta))
+        increasing = np.isfinite(radius[1:]) & (np.diff(radius) > 0)
+        end = radius.size if increasing.all() else int(np.argmin(increasing)) + 1
+        return theta[:end], radius[:end]
+
+    @cached_property
+    def max_radius(self) -> float:
+        """The normalised pinhole radius up to which the lens's radial mapping keeps increasing (inf for
+        a pinhole, or where it increases over the whole half-space in front). A polynomial lens folds
+        back beyond it: points far outside the field of view would land inside the image, so the
+        costmap never projects them. Tangential terms are left out of this bound."""
+        if not self.is_distorted:
+            return math.inf
+        theta, _radius = self._radial_profile
+        return math.inf if theta.size == LENS_PROFILE_SAMPLES else float(math.tan(theta[-1]))
+
+    @cached_property
+    def max_view_angle(self) -> float:
+        """The largest angle (radians) off the optical axis that a pixel of the image sees: the image
+        corner farthest from the principal point, through the lens (tangential terms left out)."""
+        half_u = max(self.cx + 0.5, self.width - 0.5 - self.cx) / self.fx
+        half_v = max(self.cy + 0.5, self.height - 0.5 - self.cy) / self.fy
+        corner = math.hypot(half_u, half_v)
+        if not self.is_distorted:
+            return math.atan(corner)
+        theta, radius = self._radial_profile
+        return float(np.interp(corner, radius, theta))
 
     def pixels(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Pixel coordinates (u, v) of normalised pinhole coordinates, through the lens."""
@@ -203,26 +263,29 @@ def ground_to_image(camera: CameraModel, base_T_camera: np.ndarray, ground_z: fl
     return camera.K @ ground_to_normalised(base_T_camera, ground_z)
 
 
-def image_to_ground(camera: CameraModel, base_T_camera: np.ndarray) -> np.ndarray:
-    """3x3 homography from pixels (u, v, 1) to base_link ground points (valid below the horizon only)."""
-    h = np.linalg.inv(ground_to_image(camera, base_T_camera))
+def image_to_ground(camera: CameraModel, base_T_camera: np.ndarray, ground_z: float = 0.0) -> np.ndarray:
+    """3x3 homography from pinhole pixels (u, v, 1) to ground points (X, Y) on base_link's plane
+    z = ground_z (valid below the horizon only)."""
+    h = np.linalg.inv(ground_to_image(camera, base_T_camera, ground_z))
     return h / h[2, 2] if abs(h[2, 2]) > 1e-12 else h
 
 
 def pixel_rays(camera: CameraModel, base_T_camera: np.ndarray, u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(3, ...) ray directions in base_link of pixels (not normalised)."""
+    """(3, ...) ray directions in base_link of pinhole pixels (K only, no lens; not normalised)."""
     u, v = np.asarray(u, np.float64), np.asarray(v, np.float64)
     optical = np.stack([(u - camera.cx) / camera.fx, (v - camera.cy) / camera.fy, np.ones_like(u)], 0)
     r = base_T_camera[:3, :3]
     return np.tensordot(r, optical, axes=1)
 
 
-def ground_pixel_mask(camera: CameraModel, base_T_camera: np.ndarray, max_range: float) -> np.ndarray:
-    """HxW bool: pixels whose ray meets the ground in front of the camera within `max_range`
-    (horizontal distance from the camera). Everything else is never projected."""
+def ground_pixel_mask(camera: CameraModel, base_T_camera: np.ndarray, max_range: float,
+                      ground_z: float = 0.0) -> np.ndarray:
+    """HxW bool: pinhole pixels whose ray meets the ground (base_link's plane z = ground_z) in front
+    of the camera within `max_range` (horizontal distance from the camera). Everything else is
+    never projected."""
     v, u = np.mgrid[0:camera.height, 0:camera.width]
     rays = pixel_rays(camera, base_T_camera, u, v)
-    height = base_T_camera[2, 3]
+    height = base_T_camera[2, 3] - ground_z
     down = rays[2] < -1e-12
     t = np.where(down, -height / np.where(down, rays[2], -1.0), np.inf)
     reach = t * np.hypot(rays[0], rays[1])

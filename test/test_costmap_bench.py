@@ -14,6 +14,11 @@ def test_bench_costmap_writes_its_figures(tmp_path, capsys):
     assert (figures["rows"], figures["cols"], figures["points"]) == (50, 50, 2000)
     parts = sum(figures[k]["median_ms"] for k in ("scan", "mask", "grid"))
     assert 0 < figures["total"]["median_ms"] <= parts * 1.5 + 1.0
+    # The mask update through a lens, measured beside the one without, and their ratio.
+    assert "mask (lens)" in printed and "plumb_bob lens (k1 = -0.3)" in printed
+    assert figures["lens"] == {"distortion_model": "plumb_bob", "distortion": [-0.3, 0.0, 0.0, 0.0, 0.0]}
+    assert figures["mask_lens"]["median_ms"] > 0
+    assert figures["lens_ratio"] == figures["mask_lens"]["median_ms"] / figures["mask"]["median_ms"]
 
 
 def test_bench_costmap_refuses_bad_counts(capsys):

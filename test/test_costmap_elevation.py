@@ -223,3 +223,50 @@ def test_a_canopy_above_the_clearance_is_left_out_and_a_trunk_is_kept():
     r, c = w.geometry.cell_of(3.55, 3.55)
     assert w["count"][r, c] == 50 and w["zmax"][r, c] == pytest.approx(0.9 * clearance, abs=1e-5)
     assert costmap.layer("elevation")[r, c] == 100  # the trunk is a step
+
+
+def test_a_cloud_in_another_frame_gives_the_same_layer_with_that_frame_in_base_link():
+    from ganav_core.costmap import InputRejected
+    from ganav_core.geometry import invert_rigid, rigid
+
+    odom_T_base = planar_pose_matrix(1.0, 0.5, 0.3)
+    base_T_lidar = base_from_lidar(JACKAL.lidar_mount)
+    lidar = cast(odom_T_base @ base_T_lidar, boxes=[BOX]).astype(np.float64)
+    # Beside the robot, nearer the LiDAR than its min_range (0.4 m) but 0.65 m from base_link's origin:
+    # ranges count from the LiDAR whatever frame the cloud is in.
+    near = np.array([[0.0, 0.35, 0.0], [0.05, -0.36, 0.02], [-0.1, 0.37, -0.05]])
+    lidar = np.vstack([lidar, near])
+    # A frame half a turn about z from the LiDAR's and 38.195 mm below it: Ouster's os_sensor holds
+    # os_lidar so (ouster-lidar/ouster-sdk, lidar_to_sensor_transform).
+    sensor_T_lidar = rigid(np.diag([-1.0, -1.0, 1.0]), [0.0, 0.0, 0.038195])
+
+    def apply(matrix, points):
+        return (matrix[:3, :3] @ points.T).T + matrix[:3, 3]
+
+    clouds = {
+        "lidar frame, the profile's mount": (lidar, None),
+        "base_link, identity": (apply(base_T_lidar, lidar), np.eye(4)),
+        "os_sensor-like frame": (apply(sensor_T_lidar, lidar), base_T_lidar @ invert_rigid(sensor_T_lidar)),
+    }
+    results = {}
+    for name, (points, base_T_sensor) in clouds.items():
+        costmap = Costmap(CostmapConfig(), robot=JACKAL)
+        summary = costmap.update_scan(points, 1, odom_T_base, base_T_sensor=base_T_sensor)
+        results[name] = (summary.kept, costmap.window, costmap.layer("elevation"))
+    kept, window, cost = results["lidar frame, the profile's mount"]
+    without_near = Costmap(CostmapConfig(), robot=JACKAL).update_scan(lidar[:-len(near)], 1, odom_T_base)
+    assert kept == without_near.kept  # the near points are dropped
+    assert (cost == 100).any() and (cost >= 0).sum() > 500
+    for name in list(clouds)[1:]:
+        other_kept, other, other_cost = results[name]
+        assert other_kept == kept, name
+        assert (other["count"] == window["count"]).all(), name
+        known = window["count"] > 0
+        for layer in ("mean", "zmin", "zmax"):
+            np.testing.assert_allclose(other[layer][known], window[layer][known], atol=1e-6, err_msg=name)
+        assert (other_cost == cost).all(), name
+    costmap = Costmap(CostmapConfig(), robot=JACKAL)
+    for bad in (np.eye(3), np.full((4, 4), np.nan), np.zeros((4, 4))):
+        with pytest.raises(InputRejected) as err:
+            costmap.update_scan(lidar, 1, odom_T_base, base_T_sensor=bad)
+        assert err.value.kind == "sensor_pose"

@@ -99,3 +99,74 @@ def test_camera_mount_and_quaternion_pose_match_the_simulator_transforms():
     np.testing.assert_allclose(pose_matrix(pose.position, q), pose.matrix(), atol=1e-9)
     # A positive pitch turns x towards -z (nose down), as REP-103 and the robot files say.
     assert rotation_rpy(0.0, math.radians(30), 0.0)[2, 0] < 0
+
+
+# Lenses as CameraInfo carries them (sensor_msgs/distortion_models.hpp), with coefficients of real cameras' size.
+LENSES = [
+    ("plumb_bob", (-0.3, 0.0, 0.0, 0.0, 0.0)),
+    ("plumb_bob", (-0.28, 0.07, 0.001, -0.0005, -0.008)),
+    ("rational_polynomial", (0.45, -0.1, 0.0008, -0.0004, 0.02, 0.8, 0.05, 0.06)),
+    ("equidistant", (-0.02, 0.004, -0.001, 0.0002)),
+]
+
+
+def _opencv_pixels(camera: CameraModel, points: np.ndarray) -> np.ndarray:
+    """(N, 2) pixels of optical-frame points by OpenCV's own projection of the camera's lens."""
+    zero = np.zeros(3)
+    if camera.distortion_model == "equidistant":
+        pixels, _ = cv2.fisheye.projectPoints(points.reshape(-1, 1, 3), zero, zero, camera.K,
+                                              np.array(camera.distortion))
+    else:
+        pixels, _ = cv2.projectPoints(points, zero, zero, camera.K, np.array(camera.distortion))
+    return pixels.reshape(-1, 2)
+
+
+@pytest.mark.parametrize("model,coefficients", LENSES)
+def test_lens_projection_equals_opencv(model, coefficients):
+    camera = CameraModel(640, 480, 420.0, 415.0, 322.0, 236.5, model, coefficients)
+    rng = np.random.default_rng(3)
+    points = np.c_[rng.uniform(-1.0, 1.0, (500, 2)), np.ones(500)] * rng.uniform(0.5, 20.0, (500, 1))
+    np.testing.assert_allclose(camera.project(points), _opencv_pixels(camera, points), atol=1e-9)
+    pinhole = camera.pinhole()
+    assert not pinhole.is_distorted and pinhole.K.tolist() == camera.K.tolist()
+    assert np.abs(pinhole.project(points) - camera.project(points)).max() > 5.0  # the lens matters
+
+
+def test_a_polynomial_lens_folds_back_beyond_its_maximum_radius():
+    camera = CameraModel(640, 480, 450.0, 450.0, 319.5, 239.5, "plumb_bob", (-0.3, 0.0, 0.0, 0.0, 0.0))
+    # r (1 - 0.3 r^2) peaks where its derivative 1 - 0.9 r^2 is 0.
+    assert camera.max_radius == pytest.approx(1.0 / math.sqrt(0.9), rel=1e-3)
+    beyond = np.array([[1.5, 0.0, 1.0]])  # 56 degrees off the axis, outside this lens's view...
+    assert 0 < camera.project(beyond)[0, 0] < 640  # ...yet the polynomial puts it inside the image
+    assert camera.max_view_angle == pytest.approx(math.atan(camera.max_radius), abs=1e-3)  # the corners are dark
+    assert CameraModel(640, 480, 450.0, 450.0, 319.5, 239.5).max_radius == math.inf
+
+
+def test_an_equidistant_lens_sees_past_90_degrees_of_field_and_stays_a_lens_without_coefficients():
+    fx = 320.0 / math.radians(60.0)  # r = f theta: 60 degrees at the image's side edges
+    camera = CameraModel(640, 480, fx, fx, 319.5, 239.5, "equidistant", (0.0, 0.0, 0.0, 0.0))
+    assert camera.is_distorted and camera.max_radius == math.inf
+    side = np.array([[math.tan(math.radians(60.0)), 0.0, 1.0]])
+    assert camera.project(side)[0, 0] == pytest.approx(639.5, abs=1e-9)  # the right edge of the last pixel
+    np.testing.assert_allclose(camera.project(side), _opencv_pixels(camera, side), atol=1e-9)
+    assert math.degrees(camera.max_view_angle) == pytest.approx(math.hypot(320.0, 240.0) / fx * 180 / math.pi)
+
+
+def test_ground_homographies_take_a_plane_below_base_link():
+    mount = MOUNTS[1]
+    camera = CameraModel.from_spec(CameraSpec())
+    base_T_camera = base_from_camera(mount)
+    ground_z = -0.13
+    ground = np.array([[2.0, -1.0], [3.5, 0.4], [7.0, 2.0]])
+    optical = (np.linalg.inv(base_T_camera) @ np.c_[ground, np.full(3, ground_z), np.ones(3)].T).T[:, :3]
+    pixels = camera.project(optical)
+    h = ground_to_image(camera, base_T_camera, ground_z) @ np.c_[ground, np.ones(3)].T
+    np.testing.assert_allclose((h[:2] / h[2]).T, pixels, atol=1e-9)
+    back = image_to_ground(camera, base_T_camera, ground_z) @ np.c_[pixels, np.ones(3)].T
+    np.testing.assert_allclose((back[:2] / back[2]).T, ground, atol=1e-9)
+    # Pixels within range of the lower plane: their rays meet z = ground_z no farther than max_range.
+    mask = ground_pixel_mask(camera, base_T_camera, 6.0, ground_z)
+    v, u = np.nonzero(mask)
+    g = image_to_ground(camera, base_T_camera, ground_z) @ np.stack([u, v, np.ones(u.size)])
+    assert np.hypot(g[0] / g[2] - mount.x, g[1] / g[2] - mount.y).max() <= 6.0 + 1e-6
+    assert mask.sum() != ground_pixel_mask(camera, base_T_camera, 6.0).sum()

@@ -32,7 +32,9 @@ class TerrainCosts:
     slope_weight: float = field(default=0.4, metadata={"min": 0.0})
     step_weight: float = field(default=0.4, metadata={"min": 0.0})
     roughness_weight: float = field(default=0.2, metadata={"min": 0.0})
-    # Points higher than this above base_link (branches, canopy) cannot touch the robot.
+    # Points higher than this above the ground under the robot (base_link's z + robot.base_height):
+    # branches and canopy that cannot touch the robot. Also the most a point may rise above its cell's
+    # lowest point and still count as terrain.
     max_point_height_m: float = field(default=1.5, metadata={"min": 0.1, "max": 10.0})
 
     def __post_init__(self) -> None:

@@ -39,14 +39,16 @@ NEIGHBOUR_OFFSETS = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or
 
 @dataclass(frozen=True)
 class PointFilter:
-    """Which returns are kept: finite, within the LiDAR range, off the robot body, below the ceiling."""
+    """Which returns are kept: finite, within the LiDAR range, off the robot body, below the ceiling.
+    Heights are above the ground under the robot: base_link's z plus `base_height`."""
 
-    min_range: float
+    min_range: float  # m from the LiDAR
     max_range: float
     body_half_x: float  # the footprint plus margin, base_link
     body_half_y: float
-    body_top: float  # m above base_link
-    max_height: float  # m above base_link
+    body_top: float  # m above the ground
+    max_height: float  # m above the ground
+    base_height: float = 0.0  # m of base_link above the ground
 
 
 @dataclass
@@ -65,8 +67,10 @@ def transform_points(matrix: np.ndarray, x: np.ndarray, y: np.ndarray, z: np.nda
             m[2, 0] * x + m[2, 1] * y + m[2, 2] * z + m[2, 3])
 
 
-def filter_points(points: np.ndarray, base_T_lidar: np.ndarray, keep: PointFilter):
-    """(x, y, z in base_link of the kept points, number of non-finite points) of (N, >=3) lidar points."""
+def filter_points(points: np.ndarray, base_T_lidar: np.ndarray, keep: PointFilter, range_origin=None):
+    """(x, y, z in base_link of the kept points, number of non-finite points) of (N, >=3) points in
+    the frame that `base_T_lidar` places in base_link. Ranges are measured from `range_origin` (the
+    LiDAR's position in the points' frame; default that frame's origin, the LiDAR's own frame)."""
     p = np.asarray(points)
     if p.ndim != 2 or p.shape[1] < 3:
         raise ValueError(f"points must be (N, 3+), got shape {p.shape}")
@@ -75,10 +79,15 @@ def filter_points(points: np.ndarray, base_T_lidar: np.ndarray, keep: PointFilte
     non_finite = int(finite.size - np.count_nonzero(finite))
     if non_finite:
         x, y, z = x[finite], y[finite], z[finite]
-    r2 = x * x + y * y + z * z
+    if range_origin is None:
+        r2 = x * x + y * y + z * z
+    else:
+        ox, oy, oz = (float(c) for c in range_origin)
+        r2 = (x - ox) ** 2 + (y - oy) ** 2 + (z - oz) ** 2
     bx, by, bz = transform_points(base_T_lidar, x, y, z)
-    on_body = (np.abs(bx) <= keep.body_half_x) & (np.abs(by) <= keep.body_half_y) & (bz <= keep.body_top)
-    ok = (r2 >= keep.min_range ** 2) & (r2 <= keep.max_range ** 2) & ~on_body & (bz <= keep.max_height)
+    height = bz + keep.base_height if keep.base_height else bz
+    on_body = (np.abs(bx) <= keep.body_half_x) & (np.abs(by) <= keep.body_half_y) & (height <= keep.body_top)
+    ok = (r2 >= keep.min_range ** 2) & (r2 <= keep.max_range ** 2) & ~on_body & (height <= keep.max_height)
     return bx[ok], by[ok], bz[ok], non_finite
 
 

@@ -2,8 +2,13 @@
 
     costmap = Costmap(CostmapConfig(robot="jackal"), camera=CameraModel.from_k(K, 640, 480))
     costmap.update_scan(points_lidar, stamp_ns, odom_T_base)   # (N, 3+) float, lidar frame
+    costmap.update_scan(points_base, stamp_ns, odom_T_base, base_T_sensor=np.eye(4))  # a cloud in base_link
     costmap.update_mask(group_mask, stamp_ns, odom_T_base)     # HxW uint8 group ids
     grid = costmap.grid()                                      # CostGrid, OccupancyGrid semantics
+
+The ground under the robot is base_link's plane z = -robot.base_height: masks are projected onto
+it (or onto the measured heights), and the LiDAR filter's heights (the body, the canopy cut-off)
+are measured from it.
 
 Every update first moves the window to the robot, then drops cells older than `decay_time`
 behind the newest stamp seen. Each cell keeps the stamp of its last observation (`age`).
@@ -61,7 +66,8 @@ class Costmap:
         self.point_filter = PointFilter(
             min_range=config.point_min_range, max_range=config.point_max_range,
             body_half_x=self.robot.footprint_half_x + margin, body_half_y=self.robot.footprint_half_y + margin,
-            body_top=float(self.base_T_lidar[2, 3]) + margin, max_height=self.terrain.max_point_height_m)
+            body_top=float(self.base_T_lidar[2, 3]) + self.robot.base_height + margin,
+            max_height=self.terrain.max_point_height_m, base_height=self.robot.base_height)
         self.window = RollingWindow(config.resolution, config.cells)
         self.window.add_layer("semantic", np.int8, UNKNOWN)
         self.window.add_layer("semantic_stamp", np.float64, -np.inf)
@@ -81,7 +87,7 @@ class Costmap:
             return
         c = self.config
         self.projector = SemanticProjector(camera, self.base_T_camera, c.max_range, c.min_depth,
-                                           c.occlusion_tolerance_px)
+                                           c.occlusion_tolerance_px, ground_z=-self.robot.base_height)
 
     @property
     def camera(self) -> CameraModel:
@@ -121,14 +127,27 @@ class Costmap:
                     w[name][gone] = fill
             self._terms = None
 
-    def update_scan(self, points: np.ndarray, stamp_ns: int, odom_T_base: np.ndarray) -> ScanSummary:
-        """Add a LiDAR scan: (N, 3+) points in the lidar frame (x, y, z first), seen from odom_T_base."""
+    def update_scan(self, points: np.ndarray, stamp_ns: int, odom_T_base: np.ndarray,
+                    base_T_sensor: np.ndarray | None = None) -> ScanSummary:
+        """Add a LiDAR scan: (N, 3+) points (x, y, z first) seen from odom_T_base, in the profile's
+        LiDAR frame, or in the frame `base_T_sensor` (4x4, that frame in base_link) places, e.g. the
+        identity for a cloud already in base_link. Ranges are measured from the profile's LiDAR."""
         points = np.asarray(points)
         if points.ndim != 2 or points.shape[1] < 3:
             raise InputRejected("points_shape", f"points must be (N, 3+), got shape {points.shape}")
+        range_origin = None
+        if base_T_sensor is not None:
+            base_T_sensor = np.asarray(base_T_sensor, np.float64)
+            if base_T_sensor.shape != (4, 4) or not np.all(np.isfinite(base_T_sensor)):
+                raise InputRejected("sensor_pose", "the cloud's frame in base_link must be a finite 4x4 transform")
+            try:  # the profile's LiDAR in the cloud's frame: ranges count from it
+                range_origin = np.linalg.solve(base_T_sensor, np.append(self.base_T_lidar[:3, 3], 1.0))[:3]
+            except np.linalg.LinAlgError:
+                raise InputRejected("sensor_pose", "the cloud's frame in base_link is not invertible") from None
         self._begin(stamp_ns, self._last_scan_ns, "scan", odom_T_base)
         self._last_scan_ns = int(stamp_ns)
-        bx, by, bz, non_finite = filter_points(points, self.base_T_lidar, self.point_filter)
+        base_T_points = self.base_T_lidar if base_T_sensor is None else base_T_sensor
+        bx, by, bz, non_finite = filter_points(points, base_T_points, self.point_filter, range_origin)
         x, y, z = transform_points(np.asarray(odom_T_base, np.float64), bx, by, bz)
         geometry = self.window.geometry
         row, col = geometry.cell_of(x, y)

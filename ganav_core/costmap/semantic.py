@@ -3,35 +3,64 @@ elevation surface, with nearest-neighbour sampling in OpenCV.
 
 Both modes sample, for each grid cell, the mask pixel its centre projects to (the inverse
 direction of the paper's image -> ground homography, so every cell gets exactly one pixel and no
-holes appear). Flat mode: grid -> image is one 3x3 homography (cv2.warpPerspective with
-WARP_INVERSE_MAP); cells behind the camera or beyond `max_range` are masked out, so a pixel above
-the horizon or a ground point beyond the range is never used. Elevation mode: each cell's centre
-at its measured height goes through the full camera pose; cells hidden behind nearer terrain
-are skipped. Cells outside the view get NOT_SEEN (255).
+holes appear). The ground is base_link's plane z = `ground_z` (the robot's -base_height). Flat
+mode: for a pinhole, grid -> image is one 3x3 homography (cv2.warpPerspective with
+WARP_INVERSE_MAP); through a lens, grid -> normalised camera coordinates is that homography
+without K, the lens bends the coordinates (CameraModel.pixels) and cv2.remap samples the mask at
+the resulting pixels. Cells behind the camera or beyond `max_range` are masked out, so a pixel
+above the horizon or a ground point beyond the range is never used; through a lens, so are cells
+beyond the radius where its polynomial folds back (CameraModel.max_radius). Elevation mode: each
+cell's centre at its measured height goes through the full camera pose and the lens; cells hidden
+behind nearer terrain are skipped. Cells outside the view get NOT_SEEN (255).
 """
 from __future__ import annotations
 
 import cv2
 import numpy as np
 
-from ..geometry import CameraModel, ground_to_image, invert_rigid
+from ..geometry import CameraModel, ground_to_image, ground_to_normalised, invert_rigid
 from .window import WindowGeometry
 
 NOT_SEEN = 255
+OUTSIDE_PX = -1.0e4  # a map coordinate no image has: cv2.remap gives the border value there
+
+
+class _LensBuffers:
+    """Per-window-shape arrays the lens path of `flat` fills every frame instead of allocating them."""
+
+    def __init__(self, rows: int, cols: int) -> None:
+        self.shape = (rows, cols)
+        self.col = np.arange(cols, dtype=np.float64)
+        self.row = np.arange(rows, dtype=np.float64)
+        self.depth = np.empty((rows, cols), np.float64)
+        self.inverse_depth = np.empty((rows, cols), np.float64)
+        self.numerator = np.empty((rows, cols), np.float64)
+        self.x = np.empty((rows, cols), np.float32)  # normalised coordinates: float32 keeps the lens fast
+        self.y = np.empty((rows, cols), np.float32)  # and is exact to ~1e-4 px
+        self.scratch = np.empty((rows, cols), np.float32)
+        self.map_u = np.empty((rows, cols), np.float32)
+        self.map_v = np.empty((rows, cols), np.float32)
+        self.valid = np.empty((rows, cols), bool)
+        self.test = np.empty((rows, cols), bool)
+        self.groups = np.empty((rows, cols), np.uint8)
 
 
 class SemanticProjector:
-    """Samples group masks of one camera (intrinsics + mount) onto window cells."""
+    """Samples group masks of one camera (intrinsics, lens + mount) onto window cells; the ground is
+    base_link's plane z = `ground_z` (-base_height of a robot whose base_link is above the ground)."""
 
     def __init__(self, camera: CameraModel, base_T_camera: np.ndarray, max_range: float = 10.0,
-                 min_depth: float = 0.2, occlusion_tolerance_px: float = 1.0) -> None:
+                 min_depth: float = 0.2, occlusion_tolerance_px: float = 1.0, ground_z: float = 0.0) -> None:
         self.camera = camera
         self.base_T_camera = np.asarray(base_T_camera, np.float64)
         self.camera_T_base = invert_rigid(self.base_T_camera)
         self.max_range = float(max_range)
         self.min_depth = float(min_depth)
         self.occlusion_tolerance_px = float(occlusion_tolerance_px)
-        self.ground_to_image = ground_to_image(camera, self.base_T_camera)
+        self.ground_z = float(ground_z)
+        self.ground_to_normalised = ground_to_normalised(self.base_T_camera, self.ground_z)
+        self.ground_to_image = ground_to_image(camera, self.base_T_camera, self.ground_z)
+        self._lens_buffers: _LensBuffers | None = None
 
     def _check(self, mask: np.ndarray) -> None:
         if mask.shape != (self.camera.height, self.camera.width):
@@ -40,20 +69,44 @@ class SemanticProjector:
 
     # -- flat ground plane ------------------------------------------------------------------------
     def _ground_from_cell(self, window: WindowGeometry, odom_T_base: np.ndarray) -> np.ndarray:
-        # A base_link ground point (X, Y, 0) lands at odom xy = R[:2, :2] (X, Y) + t[:2]; invert that affine.
-        odom_from_ground = np.array([[odom_T_base[0, 0], odom_T_base[0, 1], odom_T_base[0, 3]],
-                                     [odom_T_base[1, 0], odom_T_base[1, 1], odom_T_base[1, 3]], [0.0, 0.0, 1.0]])
+        # A base_link ground point (X, Y, ground_z) lands at odom xy = R[:2, :2] (X, Y) + ground_z R[:2, 2]
+        # + t[:2]; invert that affine.
+        gz = self.ground_z
+        odom_from_ground = np.array([[odom_T_base[0, 0], odom_T_base[0, 1], odom_T_base[0, 3] + gz * odom_T_base[0, 2]],
+                                     [odom_T_base[1, 0], odom_T_base[1, 1], odom_T_base[1, 3] + gz * odom_T_base[1, 2]],
+                                     [0.0, 0.0, 1.0]])
         return np.linalg.inv(odom_from_ground) @ window.odom_from_cell()
 
     def flat(self, mask: np.ndarray, window: WindowGeometry, odom_T_base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(groups uint8 rows x cols, NOT_SEEN outside the view; in_view bool) for a mask seen from
-        `odom_T_base` (the robot pose in odom, 4x4), projected onto base_link's ground plane."""
+        `odom_T_base` (the robot pose in odom, 4x4), projected onto the ground plane."""
         self._check(mask)
         ground_from_cell = self._ground_from_cell(window, odom_T_base)
+        mask = np.ascontiguousarray(mask, np.uint8)
+        if self.camera.is_distorted:
+            buffers = self._lens_pixels(window, ground_from_cell)
+            # Cells out of view have OUTSIDE_PX in the maps, so the border value marks them NOT_SEEN.
+            groups = cv2.remap(mask, buffers.map_u, buffers.map_v, cv2.INTER_NEAREST, dst=buffers.groups,
+                               borderMode=cv2.BORDER_CONSTANT, borderValue=NOT_SEEN)
+            return groups.copy(), buffers.valid.copy()
         homography = self.ground_to_image @ ground_from_cell
-        groups = cv2.warpPerspective(np.ascontiguousarray(mask, np.uint8), homography, (window.cols, window.rows),
+        groups = cv2.warpPerspective(mask, homography, (window.cols, window.rows),
                                      flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP, borderMode=cv2.BORDER_CONSTANT,
                                      borderValue=NOT_SEEN)
+        _u, _v, in_view = self._pinhole_pixels(window, ground_from_cell, homography)
+        groups[~in_view] = NOT_SEEN
+        return groups, in_view
+
+    def flat_pixels(self, window: WindowGeometry, odom_T_base: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(u, v, in_view), each rows x cols: the pixel `flat` samples for each cell (through the lens,
+        where the camera has one) and whether it samples one at all."""
+        ground_from_cell = self._ground_from_cell(window, odom_T_base)
+        if self.camera.is_distorted:
+            b = self._lens_pixels(window, ground_from_cell)
+            return b.map_u.astype(np.float64), b.map_v.astype(np.float64), b.valid.copy()
+        return self._pinhole_pixels(window, ground_from_cell, self.ground_to_image @ ground_from_cell)
+
+    def _pinhole_pixels(self, window: WindowGeometry, ground_from_cell: np.ndarray, homography: np.ndarray):
         # Depth, reach and pixel position are affine / projective in (col, row): no per-cell loop.
         col = np.arange(window.cols, dtype=np.float64)[None, :]
         row = np.arange(window.rows, dtype=np.float64)[:, None]
@@ -61,7 +114,7 @@ class SemanticProjector:
         ground_x = g[0, 0] * col + g[0, 1] * row + g[0, 2]
         ground_y = g[1, 0] * col + g[1, 1] * row + g[1, 2]
         c = self.camera_T_base[2]
-        depth = c[0] * ground_x + c[1] * ground_y + c[3]
+        depth = c[0] * ground_x + c[1] * ground_y + (c[3] + c[2] * self.ground_z)
         reach_sq = (ground_x - self.base_T_camera[0, 3]) ** 2 + (ground_y - self.base_T_camera[1, 3]) ** 2
         h = homography
         w = h[2, 0] * col + h[2, 1] * row + h[2, 2]
@@ -69,8 +122,48 @@ class SemanticProjector:
             u = (h[0, 0] * col + h[0, 1] * row + h[0, 2]) / w
             v = (h[1, 0] * col + h[1, 1] * row + h[1, 2]) / w
         in_view = (depth > self.min_depth) & (reach_sq <= self.max_range ** 2) & self._inside(u, v)
-        groups[~in_view] = NOT_SEEN
-        return groups, in_view
+        return u, v, in_view
+
+    def _lens_pixels(self, window: WindowGeometry, ground_from_cell: np.ndarray) -> _LensBuffers:
+        """Fills the float32 remap maps (OUTSIDE_PX where no pixel is sampled) and `valid` (in view)."""
+        b = self._lens_buffers
+        if b is None or b.shape != (window.rows, window.cols):
+            b = self._lens_buffers = _LensBuffers(window.rows, window.cols)
+        col, row = b.col, b.row
+        # (col, row, 1) -> homogeneous normalised coordinates (x d, y d, d), d the optical depth.
+        n = self.ground_to_normalised @ ground_from_cell
+        np.add((n[2, 0] * col)[None, :], (n[2, 1] * row + n[2, 2])[:, None], out=b.depth)
+        np.greater(b.depth, self.min_depth, out=b.valid)
+        # Within range: the horizontal distance from the camera is affine in (col, row) too.
+        g = ground_from_cell
+        np.add((g[0, 0] * col)[None, :], (g[0, 1] * row + g[0, 2] - self.base_T_camera[0, 3])[:, None], out=b.x)
+        np.add((g[1, 0] * col)[None, :], (g[1, 1] * row + g[1, 2] - self.base_T_camera[1, 3])[:, None], out=b.y)
+        np.multiply(b.x, b.x, out=b.scratch)
+        np.multiply(b.y, b.y, out=b.map_u)
+        b.scratch += b.map_u
+        np.less_equal(b.scratch, self.max_range ** 2, out=b.test)
+        b.valid &= b.test
+        # Cells behind the camera get coordinates 0 (never sampled: `valid` is False there).
+        np.divide(1.0, b.depth, out=b.inverse_depth, where=b.valid)
+        np.copyto(b.inverse_depth, 0.0, where=~b.valid)
+        np.add((n[0, 0] * col)[None, :], (n[0, 1] * row + n[0, 2])[:, None], out=b.numerator)
+        np.multiply(b.numerator, b.inverse_depth, out=b.x)
+        np.add((n[1, 0] * col)[None, :], (n[1, 1] * row + n[1, 2])[:, None], out=b.numerator)
+        np.multiply(b.numerator, b.inverse_depth, out=b.y)
+        np.multiply(b.x, b.x, out=b.scratch)
+        np.multiply(b.y, b.y, out=b.map_u)
+        b.scratch += b.map_u
+        np.less_equal(b.scratch, self.camera.max_radius ** 2, out=b.test)  # where the lens does not fold back
+        b.valid &= b.test
+        with np.errstate(over="ignore", invalid="ignore"):
+            u, v = self.camera.pixels(b.x, b.y)
+        np.copyto(b.map_u, u)
+        np.copyto(b.map_v, v)
+        b.valid &= self._inside(b.map_u, b.map_v)
+        np.logical_not(b.valid, out=b.test)
+        np.copyto(b.map_u, OUTSIDE_PX, where=b.test)
+        np.copyto(b.map_v, OUTSIDE_PX, where=b.test)
+        return b
 
     def _inside(self, u: np.ndarray, v: np.ndarray) -> np.ndarray:
         cam = self.camera
@@ -80,7 +173,8 @@ class SemanticProjector:
     def on_surface(self, mask: np.ndarray, window: WindowGeometry, odom_T_base: np.ndarray,
                    heights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Like `flat`, but each cell is projected at its measured height (`heights`, odom z, NaN
-        where unknown: base_link's ground plane there); cells hidden behind nearer terrain are skipped."""
+        where unknown: the ground plane there) through the lens; cells hidden behind nearer terrain
+        are skipped."""
         self._check(mask)
         x, y = window.cell_centres()
         ground_from_cell = self._ground_from_cell(window, odom_T_base)
@@ -89,7 +183,8 @@ class SemanticProjector:
         g = ground_from_cell
         ground_x = g[0, 0] * col + g[0, 1] * row + g[0, 2]
         ground_y = g[1, 0] * col + g[1, 1] * row + g[1, 2]
-        plane_z = odom_T_base[2, 0] * ground_x + odom_T_base[2, 1] * ground_y + odom_T_base[2, 3]
+        plane_z = (odom_T_base[2, 0] * ground_x + odom_T_base[2, 1] * ground_y
+                   + (odom_T_base[2, 3] + self.ground_z * odom_T_base[2, 2]))
         z = np.where(np.isfinite(heights), heights, plane_z)
         camera_T_odom = self.camera_T_base @ invert_rigid(odom_T_base)
         r, t = camera_T_odom[:3, :3], camera_T_odom[:3, 3]
@@ -102,8 +197,14 @@ class SemanticProjector:
         front = depth > self.min_depth
         candidates, cx, cy, depth = candidates[front], cx[front], cy[front], depth[front]
         cam = self.camera
-        u = cam.fx * cx / depth + cam.cx
-        v = cam.fy * cy / depth + cam.cy
+        if cam.is_distorted:
+            x_n, y_n = cx / depth, cy / depth
+            within = x_n * x_n + y_n * y_n <= cam.max_radius ** 2  # where the lens does not fold back
+            candidates, x_n, y_n = candidates[within], x_n[within], y_n[within]
+            u, v = cam.pixels(x_n, y_n)
+        else:
+            u = cam.fx * cx / depth + cam.cx
+            v = cam.fy * cy / depth + cam.cy
         inside = self._inside(u, v)
         candidates, u, v = candidates[inside], u[inside], v[inside]
         odom_T_camera = odom_T_base @ self.base_T_camera
@@ -115,7 +216,10 @@ class SemanticProjector:
         dx, dy = c * ex + s * ey, -s * ex + c * ey
         # Only cells within the view's azimuths (plus a margin for a tilted camera and for near cells
         # that straddle the edge) can stand between the camera and a cell it sees.
-        half_view = np.arctan2(0.5 * self.camera.width, self.camera.fx) + np.radians(10.0)
+        if cam.is_distorted:  # a lens's view reaches past its pinhole's: take the widest corner's angle
+            half_view = cam.max_view_angle + np.radians(10.0)
+        else:
+            half_view = np.arctan2(0.5 * cam.width, cam.fx) + np.radians(10.0)
         near_or_inside = (np.abs(np.arctan2(dy, dx)) <= half_view) | (np.hypot(dx, dy) < 1.0)
         occluders = np.flatnonzero((reach_sq.ravel() <= self.max_range ** 2) & (dx > -window.resolution)
                                    & near_or_inside)
