@@ -1,4 +1,5 @@
-"""`ganav-ros`: the ROS side's command line (replay and record bags; launch and demo come with the stack)."""
+"""`ganav-ros`: the ROS side's command line (replay and record bags; launch and demo come with the stack;
+robot-profile writes a robot file from a bag's TF)."""
 from __future__ import annotations
 
 import argparse
@@ -40,6 +41,12 @@ def _demo(args) -> int:
                        wall_time_limit=args.time_limit, checkpoint=args.checkpoint)
     print_summary(summary, Path(args.out))
     return 0 if summary.reached else 1
+
+
+def _robot_profile(args) -> int:
+    from .robot_profile import run
+
+    return run(args)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -87,6 +94,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=float, default=900.0, help="wall seconds before giving up (default 900)")
     p.add_argument("--checkpoint", help="segmentation checkpoint (default: the shipped one)")
     p.set_defaults(func=_demo)
+    from .robot_profile import add_arguments
+
+    p = sub.add_parser("robot-profile", help="a robot file with the mounts, base frame and base height of a bag's TF",
+                       description="Reads /tf_static from a bag and writes the base robot file with its camera and "
+                                   "LiDAR mounts, robot.base_frame and robot.base_height from it.")
+    add_arguments(p)
+    p.set_defaults(func=_robot_profile)
     return parser
 
 

@@ -1,11 +1,15 @@
 """costmap_node: group masks + CameraInfo + LiDAR + odometry -> ganav/costmap (OccupancyGrid in odom).
 
 Thin: parameters -> CostmapNodeConfig (the core's CostmapConfig under `costmap.`), messages ->
-numpy, ganav_core.costmap.SensorAssociator pairs each mask and scan with the odometry pose at its
-own stamp (waiting, replacing, dropping: see ganav_core/costmap/poses.py), Costmap integrates,
-the grid is published. An odometry jump clears the map (it was built in the old frame). The grid
-is published at `publish_rate` when something new went in, stamped with the newest input's
-stamp, so an old map never looks new; reliable, transient-local, keep-last 1 (Nav2's costmap QoS).
+numpy, each message's frame checked against the robot profile (ganav_core.frames.SensorFrames:
+clouds in the LiDAR's frame or base_link, masks and CameraInfo in the camera's optical frame;
+anything else is dropped and counted as bad.<kind>.frame), ganav_core.costmap.SensorAssociator
+pairs each mask and scan with the odometry pose at its own stamp (waiting, replacing, dropping:
+see ganav_core/costmap/poses.py), Costmap integrates, the grid is published. An odometry jump
+clears the map (it was built in the old frame). The grid is published at `publish_rate` when
+something new went in, stamped with the newest input's stamp, so an old map never looks new;
+reliable, transient-local, keep-last 1 (Nav2's costmap QoS). With `mounts_from_tf` the mounts
+come from TF once at start (ganav_ros.tf_lookup).
 """
 from __future__ import annotations
 
@@ -29,8 +33,10 @@ from ganav_core.costmap import (
     PoseBuffer,
     SensorAssociator,
 )
+from ganav_core.frames import SensorFrames
 from ganav_core.geometry import pose_matrix
 from ganav_core.monitor import DiagnosticLevel, LatencyWindow, StreamHealth
+from ganav_core.robots import LENS_MODELS, RobotProfile, load_robot
 
 from . import conversions
 from .cloud_conversions import camera_info_to_model, pointcloud2_to_array
@@ -44,6 +50,8 @@ __all__ = ["CostmapNode", "CostmapNodeConfig", "main"]
 
 # Who stamps each input, for the clock report.
 STAMP_SOURCES = {"scan": "the LiDAR driver", "mask": "the camera driver (a mask carries its image's stamp)"}
+# The subscription each message kind of the frame checks arrives on.
+FRAME_TOPICS = {"cloud": "scan", "mask": "mask", "camera_info": "camera_info"}
 
 
 class CostmapNode(Node):
@@ -51,8 +59,12 @@ class CostmapNode(Node):
         super().__init__("costmap_node", **NODE_OPTIONS)
         params = configure(self, CostmapNodeConfig, "costmap_node")
         self.cfg = cfg = params.config
-        self.costmap = Costmap(cfg.costmap)
-        robot = self.costmap.robot
+        robot = load_robot(cfg.costmap.robot)
+        if cfg.mounts_from_tf:
+            robot = self._mounts_from_tf(robot)
+        self.costmap = Costmap(cfg.costmap, robot=robot)
+        self.frames = SensorFrames.from_profile(robot)
+        self._lens_reported = False
         poses = PoseBuffer(cfg.pose_buffer, cfg.max_pose_gap, 1.5 * robot.max_linear_velocity, cfg.jump_tolerance)
         self.associator = SensorAssociator(poses, cfg.clock_skew_limit, camera_ready=not cfg.camera_info_topic)
         self.health = StreamHealth()
@@ -87,7 +99,25 @@ class CostmapNode(Node):
         self.get_logger().info(
             f"ready: {robot.name}: {t['mask']} + {t['scan']} + {t['odom']} -> {self._map_pub.topic_name} "
             f"({c.cells}x{c.cells} cells of {c.resolution} m in {c.frame}, {c.projection} projection; "
-            f"intrinsics from {camera})")
+            f"intrinsics from {camera}; clouds in {self.frames.expected('cloud')}, masks in "
+            f"{self.frames.camera_frame!r})")
+
+    def _mounts_from_tf(self, robot: RobotProfile) -> RobotProfile:
+        """The profile with the mounts TF gives at start; the profile's own where it gives none (one log line)."""
+        from .tf_lookup import mounts_from_buffer, open_tf_buffer
+
+        source = str(robot.path) if robot.path else "robot file"
+        buffer, close, why = open_tf_buffer(self)
+        if buffer is None:
+            self.get_logger().warning(f"mounts_from_tf: {why}; using the {robot.name} profile's mounts ({source})")
+            return robot
+        try:
+            found = mounts_from_buffer(buffer, robot, self.cfg.tf_timeout)
+        finally:
+            close()
+        log = self.get_logger().warning if found.problems else self.get_logger().info
+        log(found.summary(source))
+        return found.profile
 
     # -- inputs -------------------------------------------------------------------------------------
     def _bad(self, kind: str, detail: str) -> None:
@@ -113,9 +143,28 @@ class CostmapNode(Node):
             self.dirty = True
         self._act(decisions)
 
+    def _bad_frame(self, kind: str, frame_id: str) -> None:
+        """Drop a message whose frame the profile does not name; report it once, naming the fix."""
+        detail = self.frames.mismatch(kind, frame_id)
+        if self.health.on_bad(f"{kind}.frame", detail):
+            self.get_logger().warning(f"{self._topics[FRAME_TOPICS[kind]]}: dropping {detail} (further ones are "
+                                      f"counted on /diagnostics as bad.{kind}.frame)")
+
+    def _unknown_lens(self, model: str) -> None:
+        if self._lens_reported:
+            return
+        self._lens_reported = True
+        known = ", ".join(m for m in LENS_MODELS if m != "none")
+        self.get_logger().warning(
+            f"{self._topics['camera_info']}: distortion_model {model} is not one of {known}; the image is taken "
+            "as undistorted. Rectify it (image_proc) and set camera_info_matrix: P for its intrinsics")
+
     def _on_camera_info(self, msg) -> None:
+        if not self.frames.is_camera_frame(msg.header.frame_id):
+            self._bad_frame("camera_info", msg.header.frame_id)
+            return
         try:
-            camera = camera_info_to_model(msg)
+            camera = camera_info_to_model(msg, self.cfg.camera_info_matrix, self._unknown_lens)
         except conversions.BadMessage as exc:
             if exc.kind == "uncalibrated":
                 self._uncalibrated(exc.detail)
@@ -140,6 +189,9 @@ class CostmapNode(Node):
 
     def _on_mask(self, msg) -> None:
         self.health.on_input()
+        if not self.frames.is_camera_frame(msg.header.frame_id):
+            self._bad_frame("mask", msg.header.frame_id)
+            return
         try:
             mask = conversions.image_to_mask(msg)
         except conversions.BadMessage as exc:
@@ -149,6 +201,10 @@ class CostmapNode(Node):
 
     def _on_points(self, msg) -> None:
         self.health.on_input()
+        cloud_frame = self.frames.cloud_frame(msg.header.frame_id)
+        if cloud_frame is None:
+            self._bad_frame("cloud", msg.header.frame_id)
+            return
         try:
             points = pointcloud2_to_array(msg)
         except conversions.BadMessage as exc:
@@ -159,7 +215,10 @@ class CostmapNode(Node):
             self._bad("cloud.empty", f"cloud of {len(points)} points has no finite point")
             return
         self.non_finite_points += int(finite.size - np.count_nonzero(finite))
-        self._act(self.associator.offer("scan", conversions.stamp_to_seconds(msg.header.stamp), points))
+        # None: the costmap's LiDAR mount; a cloud already in base_link goes in as it is.
+        base_T_sensor = np.eye(4) if cloud_frame == "base" else None
+        self._act(self.associator.offer("scan", conversions.stamp_to_seconds(msg.header.stamp),
+                                        (points, base_T_sensor)))
 
     def _act(self, decisions) -> None:
         """Carry out the associator's decisions, in their order."""
@@ -189,7 +248,11 @@ class CostmapNode(Node):
         stamp_ns = int(round(stamp * 1e9))
         try:
             if kind == "scan":
-                self.costmap.update_scan(data, stamp_ns, pose)
+                points, base_T_sensor = data
+                if base_T_sensor is None:
+                    self.costmap.update_scan(points, stamp_ns, pose)
+                else:
+                    self.costmap.update_scan(points, stamp_ns, pose, base_T_sensor=base_T_sensor)
             else:
                 self.costmap.update_mask(data, stamp_ns, pose)
         except InputRejected as exc:

@@ -41,6 +41,9 @@ class CostmapNodeConfig:
     costmap: CostmapConfig = CostmapConfig()
     groups_topic: str = "ganav/groups"
     camera_info_topic: str = "camera/camera_info"  # "": intrinsics from the robot profile's camera
+    # CameraInfo's K with its lens (distortion_model, D), or P's left 3x3 with no lens: the
+    # intrinsics of a rectified image (image_proc's image_rect) feeding the segmentation node.
+    camera_info_matrix: Literal["K", "P"] = "K"
     points_topic: str = "lidar/points"
     odom_topic: str = "odom"
     costmap_topic: str = "ganav/costmap"
@@ -54,6 +57,11 @@ class CostmapNodeConfig:
     # s: a mask or scan stamped this far from every odometry stamp comes from another clock
     clock_skew_limit: float = field(default=5.0, metadata={"min": 0.1, "max": 1e6})
     jump_tolerance: float = field(default=0.5, metadata={"min": 0.0})  # m beyond the robot's top speed
+    # At start, the camera and LiDAR mounts (and base_height from base_footprint) from TF:
+    # robot.base_frame -> camera_mount.frame / lidar_mount.frame, waiting up to tf_timeout;
+    # what does not arrive keeps the robot profile's value. Needs tf2_ros (apt's ROS).
+    mounts_from_tf: bool = False
+    tf_timeout: float = field(default=3.0, metadata={"min": 0.1, "max": 60.0})  # s for those lookups together
     diagnostics_rate: float = field(default=1.0, metadata={"min": 0.1})
     stale_after: float = field(default=2.0, metadata={"min": 0.0})  # s without input -> STALE
 

@@ -26,6 +26,7 @@
       unprojected_groups: [obstacle]  # flat projection: above-ground groups, left to the LiDAR layer
     groups_topic: ganav/groups
     camera_info_topic: camera/camera_info   # "" to use the robot profile's camera
+    camera_info_matrix: K          # K (with the lens in distortion_model / D) or P (a rectified image, no lens)
     points_topic: lidar/points
     odom_topic: odom
     costmap_topic: ganav/costmap
@@ -38,5 +39,7 @@
     max_pose_gap: 0.1              # s; a mask or scan further from every pose is dropped
     clock_skew_limit: 5.0          # s; a stamp this far from every odometry stamp is reported as another clock
     jump_tolerance: 0.5            # m beyond the robot's top speed before odometry counts as a jump
+    mounts_from_tf: false          # true: camera and LiDAR mounts from TF at start (needs tf2_ros), else the profile's
+    tf_timeout: 3.0                # s to wait for those transforms before keeping the profile's mounts
     diagnostics_rate: 1.0
     stale_after: 2.0               # s without input -> STALE on /diagnostics

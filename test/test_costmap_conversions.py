@@ -1,6 +1,7 @@
 """PointCloud2 and CameraInfo conversions of the costmap node (rclpy messages and rosbags ones)."""
 import re
 
+import cv2
 import numpy as np
 import pytest
 
@@ -112,3 +113,120 @@ def test_other_unusable_intrinsics_are_a_distinct_kind(k, size, words):
     with pytest.raises(BadMessage) as err:
         camera_info_to_model(msg)
     assert err.value.kind == "intrinsics" and words in err.value.detail
+
+
+# -- CameraInfo's lens ------------------------------------------------------------------------------
+K640 = [520.0, 0.0, 322.5, 0.0, 515.0, 241.0, 0.0, 0.0, 1.0]
+PLUMB_BOB = [-0.28, 0.09, 0.0012, -0.0007, -0.012]
+RATIONAL = [0.6, -0.25, 0.0009, 0.0004, 0.02, 0.95, -0.2, 0.05]
+EQUIDISTANT = [0.04, -0.012, 0.003, -0.0005]
+
+
+def _info(model, d, k=K640, p=None, size=(640, 480)):
+    """An rclpy CameraInfo as a driver fills it."""
+    msg = CameraInfo()
+    msg.header.frame_id = "camera_color_optical_frame"
+    msg.width, msg.height = size
+    msg.distortion_model, msg.d, msg.k = model, [float(v) for v in d], [float(v) for v in k]
+    msg.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    msg.p = p if p is not None else [k[0], 0.0, k[2], 0.0, 0.0, k[4], k[5], 0.0, 0.0, 0.0, 1.0, 0.0]
+    return msg
+
+
+def _bag_info(model, d, k=K640):
+    """The same CameraInfo as rosbags deserialises it from a bag (numpy arrays for D, K, R, P)."""
+    from ganav_core.bags.messages import header, typestore
+
+    store = typestore()
+    t = store.types
+    roi = t["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
+    msg = t["sensor_msgs/msg/CameraInfo"](
+        header=header(1, "camera_color_optical_frame"), height=480, width=640, distortion_model=model,
+        d=np.asarray(d, np.float64), k=np.asarray(k, np.float64), r=np.eye(3).reshape(-1),
+        p=np.asarray([k[0], 0, k[2], 0, 0, k[4], k[5], 0, 0, 0, 1, 0], np.float64), binning_x=0, binning_y=0, roi=roi)
+    return store.deserialize_cdr(store.serialize_cdr(msg, "sensor_msgs/msg/CameraInfo"), "sensor_msgs/msg/CameraInfo")
+
+
+def _points_in_view():
+    """Optical-frame points spread over the image, out to its corners."""
+    rng = np.random.default_rng(5)
+    x, y = rng.uniform(-0.6, 0.6, 400), rng.uniform(-0.45, 0.45, 400)
+    z = rng.uniform(1.0, 20.0, 400)
+    return np.stack([x * z, y * z, z], 1)
+
+
+def _opencv_pixels(model, d, points, k=K640):
+    k = np.asarray(k, np.float64).reshape(3, 3)
+    if model == "equidistant":
+        out, _ = cv2.fisheye.projectPoints(points.reshape(1, -1, 3), np.zeros(3), np.zeros(3), k, np.asarray(d))
+    else:
+        out, _ = cv2.projectPoints(points.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), k, np.asarray(d, np.float64))
+    return out.reshape(-1, 2)
+
+
+@pytest.mark.parametrize("make", [_info, _bag_info], ids=["rclpy", "rosbags"])
+@pytest.mark.parametrize("model,d", [("plumb_bob", PLUMB_BOB), ("rational_polynomial", RATIONAL),
+                                     ("equidistant", EQUIDISTANT)])
+def test_the_lens_projects_as_opencv_does(make, model, d):
+    camera = camera_info_to_model(make(model, d))
+    assert camera.distortion_model == model and camera.distortion == tuple(d)
+    assert (camera.fx, camera.fy, camera.cx, camera.cy) == (520.0, 515.0, 322.5, 241.0)
+    points = _points_in_view()
+    np.testing.assert_allclose(camera.project(points), _opencv_pixels(model, d, points), atol=1e-9)
+
+
+@pytest.mark.parametrize("model,d,expected", [
+    ("plumb_bob", PLUMB_BOB + [0.0, 0.0, 0.0], ("plumb_bob", PLUMB_BOB)),  # padded to 8
+    ("rational_polynomial", RATIONAL + [0.0] * 6, ("rational_polynomial", RATIONAL)),  # padded to 14
+    ("equidistant", EQUIDISTANT + [0.0], ("equidistant", EQUIDISTANT)),
+    ("plumb_bob", PLUMB_BOB[:4], ("plumb_bob", PLUMB_BOB[:4] + [0.0])),  # k1 k2 p1 p2: OpenCV's 4-value D
+    ("plumb_bob", RATIONAL, ("rational_polynomial", RATIONAL)),  # 8 values under plumb_bob: read as OpenCV does
+    ("", [], ("none", [])),  # drivers without a lens model
+    ("", [0.0] * 5, ("none", [])),
+    ("plumb_bob", [0.0] * 5, ("none", [])),  # a RealSense colour stream: plumb_bob, all zero
+    ("rational_polynomial", [0.0] * 8, ("none", [])),
+])
+def test_padded_and_empty_distortion(model, d, expected):
+    unknown = []
+    camera = camera_info_to_model(_info(model, d), on_unknown_lens=unknown.append)
+    assert (camera.distortion_model, list(camera.distortion)) == (expected[0], list(expected[1]))
+    assert unknown == []
+    if expected[0] != "none":
+        points = _points_in_view()
+        opencv = "equidistant" if expected[0] == "equidistant" else "plumb_bob"
+        oracle = _opencv_pixels(opencv, expected[1], points)  # OpenCV's fisheye takes exactly 4
+        np.testing.assert_allclose(camera.project(points), oracle, atol=1e-9)
+
+
+def test_an_unknown_model_is_reported_and_taken_as_undistorted():
+    unknown = []
+    for model, d in [("fisheye", EQUIDISTANT), ("kannala_brandt", EQUIDISTANT), ("", PLUMB_BOB)]:
+        camera = camera_info_to_model(_info(model, d), on_unknown_lens=unknown.append)
+        assert camera == CameraModel(640, 480, 520.0, 515.0, 322.5, 241.0)
+    assert unknown == ["fisheye", "kannala_brandt", "''"]
+    assert not camera_info_to_model(_info("FISHEYE", [0.0] * 4)).is_distorted  # all zero: nothing to report
+
+
+def test_unusable_distortion_is_a_bad_message():
+    for model, d, words in [("plumb_bob", [float("nan"), 0, 0, 0, 0], "not finite"),
+                            ("equidistant", EQUIDISTANT + [0.1], "beyond the 4 the model takes"),
+                            ("rational_polynomial", RATIONAL + [0.0, 0.0, 0.01], "beyond the 8 the model takes")]:
+        with pytest.raises(BadMessage) as err:
+            camera_info_to_model(_info(model, d))
+        assert err.value.kind == "distortion" and words in err.value.detail
+
+
+def test_a_rectified_image_takes_p_without_the_lens():
+    """image_proc's image_rect is undistorted; its intrinsics are P's left 3x3 (here not K)."""
+    p = [498.0, 0.0, 318.0, 0.0, 0.0, 496.5, 243.5, 0.0, 0.0, 0.0, 1.0, 0.0]
+    msg = _info("plumb_bob", PLUMB_BOB, p=p)
+    assert camera_info_to_model(msg, "P") == CameraModel(640, 480, 498.0, 496.5, 318.0, 243.5)
+    assert camera_info_to_model(msg, "K").distortion_model == "plumb_bob"  # the raw image: K and its lens
+    msg.p = [0.0] * 12
+    with pytest.raises(BadMessage) as err:
+        camera_info_to_model(msg, "P")
+    assert err.value.kind == "uncalibrated" and "P is all zero" in err.value.detail
+    msg.p = [498.0, 1.0, 318.0, 0.0, 0.0, 496.5, 243.5, 0.0, 0.0, 0.0, 1.0, 0.0]  # skew
+    with pytest.raises(BadMessage) as err:
+        camera_info_to_model(msg, "P")
+    assert err.value.kind == "intrinsics" and err.value.detail.startswith("P: K must be")

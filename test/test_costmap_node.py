@@ -31,7 +31,7 @@ INPUTS = ["/ganav/groups_gt", "/camera/camera_info", "/lidar/points", "/odom"]
 WATER, CONCRETE, DIRT = 5, 22, 0  # RUGD class ids
 # One ROS domain per test (this file's range: 170-179), so tests never hear each other.
 DOMAINS = {"sample_bag": 170, "walkway": 171, "bad_input": 172, "bad_parameters": 173, "clock": 174,
-           "uncalibrated": 175}
+           "uncalibrated": 175, "frames": 176}
 
 
 def _replay_through_node(bag, tmp_path, monkeypatch, domain, layers=(), **params):
@@ -169,12 +169,12 @@ def _odom(seconds, x, y=0.0):
     return msg
 
 
-def _cloud(seconds, points, names=("x", "y", "z")):
+def _cloud(seconds, points, names=("x", "y", "z"), frame="lidar"):
     from sensor_msgs.msg import PointCloud2, PointField
 
     points = np.asarray(points, np.float32).reshape(-1, len(names))
     msg = _stamp(PointCloud2(), seconds)
-    msg.header.frame_id = "lidar"
+    msg.header.frame_id = frame
     msg.height, msg.width = 1, len(points)
     msg.fields = [PointField(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate(names)]
     msg.point_step, msg.row_step = 4 * len(names), 4 * len(names) * len(points)
@@ -183,10 +183,11 @@ def _cloud(seconds, points, names=("x", "y", "z")):
     return msg
 
 
-def _mask(seconds, height=480, width=640, value=1):
+def _mask(seconds, height=480, width=640, value=1, frame="camera_optical"):
     from ganav_ros.conversions import mask_to_image
 
     msg = mask_to_image(np.full((height, width), value, np.uint8))
+    msg.header.frame_id = frame  # the camera image's frame, which segmentation_node passes on
     return _stamp(msg, seconds)
 
 
@@ -383,6 +384,112 @@ def test_an_uncalibrated_camera_info_is_reported_once_and_masks_wait_for_a_calib
     report = reports[0]
     assert "WARN" in report and "/camera/camera_info" in report and "masks wait for a calibrated one" in report
     assert "camera_info_topic: \"\"" in report and "profile's camera (" in report
+
+
+def _ouster_robot_file(path: Path) -> Path:
+    """The jackal profile with an Ouster on the rear mount (clouds in os_lidar, half a turn about z)
+    and a RealSense's optical frame."""
+    import yaml
+    from test_frames import OUSTER
+
+    from ganav_core.robots import robot_file
+
+    document = yaml.safe_load(robot_file("jackal").read_text())
+    document["lidar_mount"] = {"x": OUSTER.x, "y": OUSTER.y, "z": OUSTER.z, "roll_deg": 0.0, "pitch_deg": 0.0,
+                               "yaw_deg": OUSTER.yaw_deg, "frame": OUSTER.frame}
+    document["camera_mount"]["frame"] = "camera_color_optical_frame"
+    path.write_text(yaml.safe_dump(document, sort_keys=False))
+    return path
+
+
+def test_sensor_frames_are_checked_and_real_driver_layouts_land_where_they_are(tmp_path):
+    """An Ouster cloud in os_lidar and one already in base_link are used; a cloud, mask or CameraInfo
+    in any other frame is dropped, counted and reported once with the key that fixes it."""
+    from nav_msgs.msg import OccupancyGrid, Odometry
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import CameraInfo, Image, PointCloud2
+    from test_frames import cast
+
+    from ganav_core.geometry import base_from_lidar
+
+    robot_path = _ouster_robot_file(tmp_path / "jackal_ouster.yaml")
+    robot = load_robot(robot_path)
+    base_T_lidar = base_from_lidar(robot.lidar_mount)
+    ground = -robot.base_height
+    ahead = cast(base_T_lidar, ground)  # os_lidar points of a box 3 m ahead
+    left = cast(base_T_lidar, ground, box=(-0.2, 0.2, 2.8, 3.2, 0.5))
+    left_in_base = left @ base_T_lidar[:3, :3].T + base_T_lidar[:3, 3]  # a cloud already in base_link
+    domain = DOMAINS["frames"]
+    params = {"costmap.robot": str(robot_path), "diagnostics_rate": 5.0, "publish_rate": 20.0,
+              "mounts_from_tf": True, "tf_timeout": 0.5}
+    with node_process("ganav_ros.costmap_node", params, domain) as proc, Peer(domain) as peer:
+        output = OutputReader(proc)
+        assert wait_for(lambda: output.count("ready:") == 1, 60), str(output)
+        values = _diagnostics_peer(peer)
+        grids = []
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        peer.node.create_subscription(OccupancyGrid, "/ganav/costmap", grids.append, latched)
+        odom = peer.node.create_publisher(Odometry, "/odom", 50)
+        cloud = peer.node.create_publisher(PointCloud2, "/lidar/points", 10)
+        mask = peer.node.create_publisher(Image, "/ganav/groups", 10)
+        info = peer.node.create_publisher(CameraInfo, "/camera/camera_info", 10)
+        assert wait_for(lambda: min(p.get_subscription_count() for p in (odom, cloud, mask, info)) > 0, 10)
+        time.sleep(1.0)
+
+        def lethal_near(x, y, reach=0.45):
+            if not grids:
+                return False
+            grid = occupancy_grid_to_cost_grid(grids[-1])
+            rows, cols = np.mgrid[0:grid.shape[0], 0:grid.shape[1]]
+            cx, cy = grid.cell_to_world(rows, cols)
+            return bool((grid.data[(np.abs(cx - x) <= reach) & (np.abs(cy - y) <= reach)] == 100).any())
+
+        def camera_info(seconds, frame, model="plumb_bob", d=(0.0,) * 5):
+            msg = _stamp(CameraInfo(), seconds)
+            msg.header.frame_id, msg.width, msg.height = frame, 640, 480
+            msg.k = [500.0, 0.0, 319.5, 0.0, 500.0, 239.5, 0.0, 0.0, 1.0]
+            msg.distortion_model, msg.d = model, list(d)
+            return msg
+
+        t = 100.0
+        for i in range(30):
+            odom.publish(_odom(t + 0.02 * i, 0.0))
+            time.sleep(0.01)
+        cloud.publish(_cloud(t + 0.05, ahead, frame="os_lidar"))
+        assert wait_for(lambda: lethal_near(3.0, 0.0), 10), values()
+        assert not lethal_near(-3.0, 0.0)  # read without the half turn it would be here
+        for frame in ("os_sensor", ""):  # the driver's other frame; a driver that sets none
+            cloud.publish(_cloud(t + 0.1, ahead, frame=frame))
+            time.sleep(0.15)
+        cloud.publish(_cloud(t + 0.15, left_in_base, frame="base_link"))
+        assert wait_for(lambda: lethal_near(0.0, 3.0), 10), values()
+        info.publish(camera_info(t + 0.2, "camera_link"))  # the camera body's frame: not what images carry
+        mask.publish(_mask(t + 0.2, frame="camera_link"))
+        time.sleep(0.3)
+        info.publish(camera_info(t + 0.25, "camera_color_optical_frame", "fisheye", (0.1, 0.01, 0.0, 0.0)))
+        time.sleep(0.3)
+        info.publish(camera_info(t + 0.3, "camera_color_optical_frame", "fisheye", (0.1, 0.01, 0.0, 0.0)))
+        mask.publish(_mask(t + 0.4, frame="camera_color_optical_frame"))
+        expected = {"bad.cloud.frame": 2, "bad.mask.frame": 1, "bad.camera_info.frame": 1}
+        got = lambda: {k: int(v) for k, v in values().items() if k.startswith("bad.")}  # noqa: E731
+        assert wait_for(lambda: got() == expected and values().get("processed") == "3", 10), (got(), values())
+        assert proc.poll() is None
+        stop_process(proc)
+    reports = output.matching("dropping cloud in")
+    assert len(reports) == 1, str(output)  # once, however many follow
+    report = reports[0]
+    assert "WARN" in report and ("/lidar/points: dropping cloud in frame 'os_sensor', expected 'os_lidar' "
+                                 "(lidar_mount.frame) or 'base_link' (robot.base_frame); set lidar_mount.frame in ") \
+        in report
+    assert "jackal_ouster.yaml" in report and "costmap.robot" in report and "bad.cloud.frame" in report
+    masks = output.matching("dropping mask in")
+    assert len(masks) == 1
+    assert "frame 'camera_link', expected 'camera_color_optical_frame' (camera_mount.frame" in masks[0]
+    lens = output.matching("distortion_model fisheye is not one of plumb_bob, rational_polynomial, equidistant")
+    assert len(lens) == 1 and "taken as undistorted" in lens[0], str(output)
+    tf_line = output.matching("mounts_from_tf:")  # here tf2_ros is not importable, or no TF arrives
+    assert len(tf_line) == 1 and "jackal profile's" in tf_line[0], str(output)
 
 
 def test_the_parameter_file_matches_the_defaults():
