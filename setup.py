@@ -38,7 +38,7 @@ setup(
         "tqdm>=4.60",
         "matplotlib>=3.6",
         "scipy>=1.10",
-        "rosbags>=0.10",
+        "rosbags>=0.11",
     ],
     extras_require={
         "ros": [

@@ -413,13 +413,13 @@ def run_configuration(camera_name: str, profile: str, cfg: StackBenchConfig, dom
 
 
 def measure_replay(bag: Path) -> dict:
-    from .replay import replay
+    from .replay import installed, replay
 
     with tempfile.TemporaryDirectory() as tmp:
         from rosbags.highlevel import AnyReader
 
-        with AnyReader([bag]) as reader:
-            topics = sorted({c.topic for c in reader.connections})
+        with AnyReader([bag]) as reader:  # every topic this install can publish (no tf2_msgs on PyPI)
+            topics = sorted({c.topic for c in reader.connections if installed(c.msgtype)})
             size = sum(f.stat().st_size for f in bag.iterdir() if f.is_file())
         settle = 0.3
         report = replay(bag, max_speed=True, record=Path(tmp) / "copy", record_topics=topics, settle=settle,

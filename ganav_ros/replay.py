@@ -38,6 +38,21 @@ def message_class(msgtype: str):
         raise GanavError(f"message type {msgtype!r} is unknown to this ROS install") from exc
 
 
+def installed(msgtype: str) -> bool:
+    """Whether this ROS install has the message type (the PyPI wheels lack tf2_msgs, for one)."""
+    try:
+        message_class(msgtype)
+    except GanavError:
+        return False
+    return True
+
+
+def recorded_latched(connection) -> bool:
+    """Whether a bag connection was recorded from a transient-local (latched) publisher."""
+    profiles = getattr(getattr(connection, "ext", None), "offered_qos_profiles", None) or []
+    return any(getattr(getattr(q, "durability", None), "name", "") == "TRANSIENT_LOCAL" for q in profiles)
+
+
 def _open(bag: Path):
     from rosbags.highlevel import AnyReader
 
@@ -150,10 +165,19 @@ def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: 
             raise GanavError(f"{bag}: topic {missing[0]} is not in the bag; it has {', '.join(sorted(bag_topics))}")
         qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_ALL if max_speed else HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
+        # Recorded as latched (/tf_static): late subscribers still get the last message, as from the driver.
+        latched_qos = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                                 durability=DurabilityPolicy.TRANSIENT_LOCAL)
         publishers = {}
-        for conn in chosen:
-            if conn.topic not in publishers:
-                publishers[conn.topic] = node.create_publisher(message_class(conn.msgtype), conn.topic, qos)
+        for conn in list(chosen):
+            if conn.topic in publishers:
+                continue
+            if not topics and not installed(conn.msgtype):  # asked for by name: message_class refuses
+                log(f"replay: skipping {conn.topic}: its type {conn.msgtype} is not installed here")
+                chosen = [c for c in chosen if c.topic != conn.topic]
+                continue
+            publishers[conn.topic] = node.create_publisher(message_class(conn.msgtype), conn.topic,
+                                                           latched_qos if recorded_latched(conn) else qos)
         clock_pub = None
         if clock:
             from rosgraph_msgs.msg import Clock

@@ -4,7 +4,8 @@ Thin: the world, robot and sensors are `ganav_core.sim.SimSession`; messages are
 `ganav_core.bags.messages` and published as serialised CDR. Time: `real` stamps with the wall clock;
 `sim` publishes /clock (other nodes run with use_sim_time) and may pause at each camera frame until
 the stack has answered on `sync_topic`, so a slow machine slows the world instead of the robot
-driving blind.
+driving blind. The robot's fixed frames go out once on /tf_static (transient local, as
+robot_state_publisher sends them) where tf2_msgs is installed; messages carry the profile's frames.
 """
 from __future__ import annotations
 
@@ -26,9 +27,8 @@ from sensor_msgs.msg import CameraInfo, CompressedImage, Image, PointCloud2
 from ganav_core.bags import messages as m
 from ganav_core.monitor import DiagnosticLevel
 from ganav_core.robots import load_robot
-from ganav_core.sim.camera import CAMERA_FRAME
 from ganav_core.sim.expert import expert_route, route_point
-from ganav_core.sim.lidar import LIDAR_FRAME
+from ganav_core.sim.frames import static_transforms
 from ganav_core.sim.robot import Odometry as SimOdometry
 from ganav_core.sim.scenarios import make_world
 from ganav_core.sim.schedule import SensorSchedule
@@ -54,6 +54,8 @@ class SimNode(Node):
                              height=cfg.camera_height or camera.height)
         if cfg.lidar_azimuth_step:
             profile = replace(profile, lidar=replace(profile.lidar, azimuth_step_deg=cfg.lidar_azimuth_step))
+        self.profile = profile
+        self.camera_frame, self.lidar_frame = profile.camera_mount.frame, profile.lidar_mount.frame
         self.world = make_world(cfg.scenario, cfg.seed)
         self.goal = self.world.goal
         if cfg.goal_route_fraction < 1.0:
@@ -74,6 +76,13 @@ class SimNode(Node):
             "odom": self.create_publisher(Odometry, "odom", reliable),
             "goal": self.create_publisher(PoseStamped, "goal_pose", latched),
         }
+        self._static = static_transforms(profile)
+        tf_message = _tf_message_class()
+        if tf_message is not None:
+            self.pubs["tf_static"] = self.create_publisher(tf_message, "/tf_static", latched)
+        else:
+            self.get_logger().info("tf2_msgs is not installed: /tf_static is not published (the robot profile "
+                                   "holds the mounts)")
         if cfg.ground_truth:
             self.pubs["groups_gt"] = self.create_publisher(Image, "ganav/groups_gt", reliable)
             self.pubs["classes_gt"] = self.create_publisher(Image, "ganav/classes_gt", reliable)
@@ -131,6 +140,9 @@ class SimNode(Node):
         goal_z = float(self.world.height_at(goal.x, goal.y))
         tick = 0
         self._sim_time = cfg.start_time
+        if "tf_static" in self.pubs:
+            first = start_ns if cfg.time_mode == "sim" else self.get_clock().now().nanoseconds
+            self._publish("tf_static", m.tf_message(self._static, first), m.TF_MESSAGE)
         while self._running and rclpy_ok(self.context):
             if cfg.time_mode == "sim":
                 stamp = start_ns + tick * sched.tick_ns
@@ -141,13 +153,16 @@ class SimNode(Node):
             if sched.goal_due(tick):
                 self._publish("goal", m.pose_stamped_msg(goal.x, goal.y, goal_z, goal.yaw, stamp), m.POSE_STAMPED)
                 self._publish_diagnostics(stamp)
-            self._publish("odom", m.odometry_msg(session.odometry(), stamp), m.ODOMETRY)
+            base = self.profile.base_frame  # the odometry's child: base_link, base_height above the ground
+            self._publish("odom", m.odometry_msg(session.odometry(), stamp, child_frame_id=base), m.ODOMETRY)
             if cfg.ground_truth:
-                self._publish("pose_gt", m.odometry_msg(_true_odometry(session), stamp), m.ODOMETRY)
+                self._publish("pose_gt", m.odometry_msg(_true_odometry(session), stamp, child_frame_id=base),
+                              m.ODOMETRY)
             if sched.camera_due(tick):
                 self._camera(stamp)
             if sched.lidar_due(tick):
-                self._publish("points", m.pointcloud_msg(session.lidar_scan(), stamp, LIDAR_FRAME), m.POINT_CLOUD2)
+                self._publish("points", m.pointcloud_msg(session.lidar_scan(), stamp, self.lidar_frame),
+                              m.POINT_CLOUD2)
             v, w = self._cmd if self._sim_time - self._cmd_time <= cfg.cmd_timeout else (0.0, 0.0)
             for event in session.step(v, w, sched.dt):
                 text = f"{event.kind} at ({event.x:.1f}, {event.y:.1f}) {event.detail}".strip()
@@ -166,15 +181,15 @@ class SimNode(Node):
             self._answered.clear()
             self._waiting_for = stamp
         if cfg.compressed:
-            self._publish("image", m.compressed_image_msg(rgb, stamp, CAMERA_FRAME, cfg.jpeg_quality),
+            self._publish("image", m.compressed_image_msg(rgb, stamp, self.camera_frame, cfg.jpeg_quality),
                           m.COMPRESSED_IMAGE)
         else:
-            self._publish("image", m.image_msg(rgb, stamp, CAMERA_FRAME), m.IMAGE)
-        self._publish("info", m.camera_info_msg(session.intrinsics, stamp, CAMERA_FRAME), m.CAMERA_INFO)
+            self._publish("image", m.image_msg(rgb, stamp, self.camera_frame), m.IMAGE)
+        self._publish("info", m.camera_info_msg(session.intrinsics, stamp, self.camera_frame), m.CAMERA_INFO)
         if cfg.ground_truth:
             groups = session.camera_groups(classes)
-            self._publish("groups_gt", m.image_msg(groups, stamp, CAMERA_FRAME, "mono8"), m.IMAGE)
-            self._publish("classes_gt", m.image_msg(classes, stamp, CAMERA_FRAME, "mono8"), m.IMAGE)
+            self._publish("groups_gt", m.image_msg(groups, stamp, self.camera_frame, "mono8"), m.IMAGE)
+            self._publish("classes_gt", m.image_msg(classes, stamp, self.camera_frame, "mono8"), m.IMAGE)
         if wait and not self._answered.wait(cfg.sync_timeout):
             self.get_logger().warning(f"no answer on {cfg.sync_topic} within {cfg.sync_timeout:.1f} s; "
                                       "going on", throttle_duration_sec=10.0)
@@ -202,6 +217,15 @@ class SimNode(Node):
         self._thread.join(timeout=5.0)
         super().destroy_node()
 
+
+
+def _tf_message_class():
+    """tf2_msgs/msg/TFMessage, or None where tf2_msgs is not installed (the PyPI ROS wheels lack it)."""
+    try:
+        from tf2_msgs.msg import TFMessage
+    except ImportError:
+        return None
+    return TFMessage
 
 
 def profile_takes_stamped(robot: str) -> bool:

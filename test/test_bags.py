@@ -32,6 +32,7 @@ EXPECTED = {
     "/goal_pose": ("geometry_msgs/msg/PoseStamped", 1),
     "/ganav/groups_gt": ("sensor_msgs/msg/Image", 10),
     "/ganav/classes_gt": ("sensor_msgs/msg/Image", 10),
+    "/tf_static": ("tf2_msgs/msg/TFMessage", 1),
 }
 
 
@@ -63,7 +64,8 @@ def test_rosbags_reads_every_topic_with_its_type_count_and_stamps(bag):
     world = make_world(CONFIG.scenario, CONFIG.seed)
     scans, images, groups, classes = [], [], [], []
     for topic, _msgtype, log_time, msg in read_messages(out):
-        assert stamp_ns(msg) == log_time and log_time >= BAG_START_NS
+        stamps = [stamp_ns(t) for t in msg.transforms] if topic == "/tf_static" else [stamp_ns(msg)]
+        assert set(stamps) == {log_time} and log_time >= BAG_START_NS
         if topic == "/camera/image_raw":
             assert (msg.encoding, msg.width, msg.height, msg.step) == ("rgb8", 160, 120, 480)
             images.append(image_to_numpy(msg))
@@ -87,6 +89,11 @@ def test_rosbags_reads_every_topic_with_its_type_count_and_stamps(bag):
             assert (msg.header.frame_id, msg.child_frame_id) == ("odom", "base_link")
         elif topic == "/goal_pose":
             assert (msg.pose.position.x, msg.pose.position.y) == pytest.approx((world.goal.x, world.goal.y))
+        elif topic == "/tf_static":  # jackal.yaml: base_link on the ground, the sensors' frames under it
+            assert log_time == BAG_START_NS
+            assert {(t.header.frame_id, t.child_frame_id) for t in msg.transforms} == {
+                ("base_link", "base_footprint"), ("base_link", "camera_link"), ("camera_link", "camera_optical"),
+                ("base_link", "lidar")}
     assert [len(s) for s in scans] == report.points_per_scan and min(report.points_per_scan) > 10000
     assert all(set(np.unique(s[:, 4])) <= set(range(16)) for s in scans)
     lut = np.array(list(RUGD_6_GROUPS) + [255] * (256 - len(RUGD_6_GROUPS)), np.uint8)
@@ -107,7 +114,8 @@ def test_mcap_reader_decodes_the_same_bag_independently(bag):
         assert all(c.message_encoding == "cdr" for c in summary.channels.values())
         for _schema, channel, message, msg in reader.iter_decoded_messages():
             counts[channel.topic] = counts.get(channel.topic, 0) + 1
-            stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+            header = msg.transforms[0].header if channel.topic == "/tf_static" else msg.header
+            stamp = header.stamp.sec * 1_000_000_000 + header.stamp.nanosec
             assert stamp == message.log_time == message.publish_time
             if channel.topic in ("/camera/image_raw", "/ganav/groups_gt"):
                 channels_ = 3 if channel.topic == "/camera/image_raw" else 1

@@ -21,7 +21,7 @@ def test_sample_bag_is_small_and_holds_every_topic():
     summary = summarize_bag(SAMPLE)
     assert summary.counts == {
         "/camera/image_raw/compressed": 30, "/camera/camera_info": 30, "/lidar/points": 30, "/odom": 150,
-        "/goal_pose": 3, "/ganav/groups_gt": 30, "/ganav/classes_gt": 30,
+        "/goal_pose": 3, "/ganav/groups_gt": 30, "/ganav/classes_gt": 30, "/tf_static": 1,
     }
     widths = [msg.width for _, _, _, msg in read_messages(SAMPLE, ["/lidar/points"])]
     assert min(widths) > 3000

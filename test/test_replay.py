@@ -95,3 +95,38 @@ def test_not_a_bag_and_an_existing_recording_are_refused(tmp_path):
     with pytest.raises(GanavError, match="already exists"):
         replay(SAMPLE_BAG, max_speed=True, topics=["/goal_pose"], record=tmp_path / "taken",
                record_topics=["/goal_pose"], progress=False)
+
+
+def _bag_with_tf_static(path: Path) -> None:
+    from ganav_core.bags import messages as m
+    from ganav_core.bags.io import BagWriter
+    from ganav_core.robots import load_robot
+    from ganav_core.sim.frames import static_transforms
+
+    start = 1_000_000_000
+    with BagWriter(path) as bag:
+        bag.write("/tf_static", m.TF_MESSAGE, m.tf_message(static_transforms(load_robot("jackal_j100")), start),
+                  start, latched=True)
+        for i in range(3):
+            bag.write("/goal_pose", m.POSE_STAMPED, m.pose_stamped_msg(1.0 + i, 2.0, 0.0, 0.0, start + i), start + i)
+
+
+def test_latched_topics_are_recorded_as_latched_and_unknown_types_are_skipped(tmp_path):
+    from rosbags.highlevel import AnyReader
+
+    from ganav_ros.replay import recorded_latched
+
+    bag = tmp_path / "with_tf"
+    _bag_with_tf_static(bag)
+    with AnyReader([bag]) as reader:
+        latched = {c.topic: recorded_latched(c) for c in reader.connections}
+    assert latched == {"/tf_static": True, "/goal_pose": False}
+    lines = []
+    report = replay(bag, max_speed=True, progress=False, settle=0.1, wait=0.5, log=lines.append)
+    try:
+        import tf2_msgs.msg  # noqa: F401
+    except ImportError:  # the PyPI ROS wheels carry no tf2_msgs: the whole-bag replay goes on without it
+        assert report.published == {"/goal_pose": 3}
+        assert any("skipping /tf_static" in line and "tf2_msgs/msg/TFMessage" in line for line in lines), lines
+    else:
+        assert report.published == {"/tf_static": 1, "/goal_pose": 3}

@@ -19,6 +19,15 @@ from .messages import typestore
 GANAV_KEY = "ganav.make"  # custom_data key recording how a bag was made
 
 
+def latched_qos():
+    """rosbag2's record of a latched publisher: keep last 1, reliable, transient local."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    never = QosTime(0, 0)  # rosbag2 writes 0 for "no deadline / lifespan / lease"
+    return Qos(QosHistory.KEEP_LAST, 1, QosReliability.RELIABLE, QosDurability.TRANSIENT_LOCAL, never, never,
+               QosLiveliness.AUTOMATIC, never, False)
+
+
 class BagWriter:
     """Context manager: `with BagWriter(out) as bag: bag.write(topic, msgtype, msg, stamp_ns)`."""
 
@@ -49,10 +58,13 @@ class BagWriter:
         self._writer = writer
         return self
 
-    def write(self, topic: str, msgtype: str, msg, stamp_ns: int) -> None:
+    def write(self, topic: str, msgtype: str, msg, stamp_ns: int, latched: bool = False) -> None:
+        """Add a message; `latched` records the topic's publisher as transient local (/tf_static), so
+        players republish it latched."""
         conn = self._connections.get(topic)
         if conn is None:
-            conn = self._writer.add_connection(topic, msgtype, typestore=typestore())
+            qos = (latched_qos(),) if latched else ()
+            conn = self._writer.add_connection(topic, msgtype, typestore=typestore(), offered_qos_profiles=qos)
             self._connections[topic] = conn
             self.counts[topic] = 0
         self._writer.write(conn, int(stamp_ns), typestore().serialize_cdr(msg, msgtype))

@@ -7,8 +7,13 @@ Topics (header stamps equal log times; time starts at BAG_START_NS):
   /lidar/points                sensor_msgs/PointCloud2, LiDAR rate (10 Hz), 40 ms after the camera
   /odom                        nav_msgs/Odometry, 50 Hz
   /goal_pose                   geometry_msgs/PoseStamped, 1 Hz (so a late listener still gets it)
+  /tf_static                   tf2_msgs/TFMessage, once at the start: base_footprint, the camera body and
+                               optical frames and the LiDAR frame (ganav_core.sim.frames)
   /ganav/groups_gt             sensor_msgs/Image mono8 group ids (6-group RUGD; 255 = void)
   /ganav/classes_gt            sensor_msgs/Image mono8 RUGD class ids (for other groupings)
+
+Images, CameraInfo (with the camera's lens) and masks carry camera_mount.frame, clouds
+lidar_mount.frame, odometry the profile's base_frame (base_link, base_height above the ground).
 """
 from __future__ import annotations
 
@@ -19,10 +24,9 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from ..errors import GanavError
-from ..robots import CameraSpec, load_robot
-from ..sim.camera import CAMERA_FRAME
+from ..robots import load_robot
 from ..sim.expert import PathFollower, expert_route, path_length
-from ..sim.lidar import LIDAR_FRAME
+from ..sim.frames import static_transforms
 from ..sim.robot import OdometryNoise
 from ..sim.scenarios import SCENARIOS, make_world
 from ..sim.schedule import SensorSchedule
@@ -41,6 +45,7 @@ TOPIC_ODOM = "/odom"
 TOPIC_GOAL = "/goal_pose"
 TOPIC_GROUPS_GT = "/ganav/groups_gt"
 TOPIC_CLASSES_GT = "/ganav/classes_gt"
+TOPIC_TF_STATIC = "/tf_static"
 
 
 @dataclass(frozen=True)
@@ -116,8 +121,7 @@ def make_bag(out: str | Path, config: MakeBagConfig, progress=None) -> BagReport
     world = make_world(config.scenario, config.seed)
     camera = profile.camera
     if config.width or config.height:
-        camera = CameraSpec(width=config.width or camera.width, height=config.height or camera.height,
-                            horizontal_fov_deg=camera.horizontal_fov_deg, rate_hz=camera.rate_hz)
+        camera = replace(camera, width=config.width or camera.width, height=config.height or camera.height)
     if config.lidar_azimuth_step is not None:
         profile = replace(profile, lidar=replace(profile.lidar, azimuth_step_deg=config.lidar_azimuth_step))
     noise = OdometryNoise(0.02, 0.02, 0.01, 0.01) if config.odometry_noise else OdometryNoise()
@@ -133,30 +137,34 @@ def make_bag(out: str | Path, config: MakeBagConfig, progress=None) -> BagReport
     goal_z = float(world.height_at(goal.x, goal.y))
     custom = {GANAV_KEY: json.dumps(asdict(config), sort_keys=True)}
     image_topic = TOPIC_IMAGE_COMPRESSED if config.compressed else TOPIC_IMAGE
+    camera_frame, lidar_frame = profile.camera_mount.frame, profile.lidar_mount.frame
     done = False
     with BagWriter(out, custom_data=custom) as bag:
+        bag.write(TOPIC_TF_STATIC, m.TF_MESSAGE, m.tf_message(static_transforms(profile), BAG_START_NS), BAG_START_NS,
+                  latched=True)
         for tick in range(ticks):
             stamp = BAG_START_NS + tick * schedule.tick_ns
             if schedule.goal_due(tick):
                 goal_msg = m.pose_stamped_msg(goal.x, goal.y, goal_z, goal.yaw, stamp)
                 bag.write(TOPIC_GOAL, m.POSE_STAMPED, goal_msg, stamp)
-            bag.write(TOPIC_ODOM, m.ODOMETRY, m.odometry_msg(session.odometry(), stamp), stamp)
+            odom = m.odometry_msg(session.odometry(), stamp, child_frame_id=profile.base_frame)
+            bag.write(TOPIC_ODOM, m.ODOMETRY, odom, stamp)
             if schedule.camera_due(tick):
                 rgb, classes = session.camera_frame()
                 if config.compressed:
-                    msg = m.compressed_image_msg(rgb, stamp, CAMERA_FRAME, config.jpeg_quality)
+                    msg = m.compressed_image_msg(rgb, stamp, camera_frame, config.jpeg_quality)
                     bag.write(image_topic, m.COMPRESSED_IMAGE, msg, stamp)
                 else:
-                    bag.write(image_topic, m.IMAGE, m.image_msg(rgb, stamp, CAMERA_FRAME), stamp)
-                info = m.camera_info_msg(session.intrinsics, stamp, CAMERA_FRAME)
+                    bag.write(image_topic, m.IMAGE, m.image_msg(rgb, stamp, camera_frame), stamp)
+                info = m.camera_info_msg(session.intrinsics, stamp, camera_frame)
                 bag.write(TOPIC_CAMERA_INFO, m.CAMERA_INFO, info, stamp)
                 groups = session.camera_groups(classes)
-                bag.write(TOPIC_GROUPS_GT, m.IMAGE, m.image_msg(groups, stamp, CAMERA_FRAME, "mono8"), stamp)
-                bag.write(TOPIC_CLASSES_GT, m.IMAGE, m.image_msg(classes, stamp, CAMERA_FRAME, "mono8"), stamp)
+                bag.write(TOPIC_GROUPS_GT, m.IMAGE, m.image_msg(groups, stamp, camera_frame, "mono8"), stamp)
+                bag.write(TOPIC_CLASSES_GT, m.IMAGE, m.image_msg(classes, stamp, camera_frame, "mono8"), stamp)
             if schedule.lidar_due(tick):
                 points = session.lidar_scan()
                 report.points_per_scan.append(len(points))
-                bag.write(TOPIC_POINTS, m.POINT_CLOUD2, m.pointcloud_msg(points, stamp, LIDAR_FRAME), stamp)
+                bag.write(TOPIC_POINTS, m.POINT_CLOUD2, m.pointcloud_msg(points, stamp, lidar_frame), stamp)
             x0, y0 = session.robot.x, session.robot.y
             if not done:
                 v, w, done = follower.command(session.robot.x, session.robot.y, session.robot.yaw)

@@ -18,6 +18,7 @@ CAMERA_INFO = "sensor_msgs/msg/CameraInfo"
 POINT_CLOUD2 = "sensor_msgs/msg/PointCloud2"
 ODOMETRY = "nav_msgs/msg/Odometry"
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+TF_MESSAGE = "tf2_msgs/msg/TFMessage"
 
 # PointField datatypes -> numpy
 _FIELD_DTYPES = {1: np.int8, 2: np.uint8, 3: np.int16, 4: np.uint16, 5: np.int32, 6: np.uint32, 7: np.float32,
@@ -71,12 +72,17 @@ def compressed_image_msg(rgb: np.ndarray, stamp: int, frame_id: str, quality: in
 
 
 def camera_info_msg(intrinsics, stamp: int, frame_id: str):
-    """sensor_msgs/CameraInfo: plumb_bob with zero distortion, K, R = I, P = [K | 0]."""
+    """sensor_msgs/CameraInfo of a CameraModel: its lens's distortion_model and D (a pinhole: plumb_bob
+    with zero D, as camera drivers write it), K, R = I, P = [K | 0]."""
     t = _types()
     roi = t["sensor_msgs/msg/RegionOfInterest"](x_offset=0, y_offset=0, height=0, width=0, do_rectify=False)
+    if intrinsics.is_distorted:
+        model, d = intrinsics.distortion_model, np.asarray(intrinsics.distortion, np.float64)
+    else:
+        model, d = "plumb_bob", np.zeros(5)
     return t[CAMERA_INFO](
         header=header(stamp, frame_id), height=intrinsics.height, width=intrinsics.width,
-        distortion_model="plumb_bob", d=np.zeros(5), k=intrinsics.K.reshape(-1).astype(np.float64),
+        distortion_model=model, d=d, k=intrinsics.K.reshape(-1).astype(np.float64),
         r=np.eye(3).reshape(-1), p=intrinsics.P.reshape(-1).astype(np.float64), binning_x=0, binning_y=0, roi=roi,
     )
 
@@ -124,6 +130,25 @@ def odometry_msg(odom, stamp: int, frame_id: str = "odom", child_frame_id: str =
                                               angular=vec(x=odom.angular[0], y=odom.angular[1], z=odom.angular[2])),
             covariance=np.asarray(odom.twist_covariance, np.float64)),
     )
+
+
+def tf_message(transforms, stamp: int):
+    """tf2_msgs/TFMessage of StaticTransforms (ganav_core.sim.frames): one TransformStamped each, the
+    parent in the header, as robot_state_publisher sends them on /tf_static."""
+    from ..sim.transforms import quaternion_from_rotation
+
+    t = _types()
+    vec, quat = t["geometry_msgs/msg/Vector3"], t["geometry_msgs/msg/Quaternion"]
+    stamped = []
+    for transform in transforms:
+        m = np.asarray(transform.matrix, np.float64)
+        x, y, z, w = quaternion_from_rotation(m[:3, :3])
+        stamped.append(t["geometry_msgs/msg/TransformStamped"](
+            header=header(stamp, transform.parent), child_frame_id=transform.child,
+            transform=t["geometry_msgs/msg/Transform"](
+                translation=vec(x=float(m[0, 3]), y=float(m[1, 3]), z=float(m[2, 3])),
+                rotation=quat(x=x, y=y, z=z, w=w))))
+    return t[TF_MESSAGE](transforms=stamped)
 
 
 def pose_stamped_msg(x: float, y: float, z: float, yaw: float, stamp: int, frame_id: str = "odom"):

@@ -13,11 +13,13 @@ _EXPORTS = {
     "camera": ("CAMERA_FRAME", "CameraIntrinsics", "CameraRenderer", "base_to_optical", "camera_intrinsics",
                "camera_pose"),
     "expert": ("ExpertConfig", "FollowerConfig", "PathFollower", "cost_grid", "expert_route", "path_length"),
+    "frames": ("BASE_FOOTPRINT", "StaticTransform", "camera_body_frame", "static_transforms"),
+    "lens": ("LensResampler", "undistort_pixels"),
     "lidar": ("LIDAR_FRAME", "Lidar", "base_to_lidar", "beam_elevations", "lidar_pose"),
     "robot": ("Odometry", "OdometryNoise", "RobotSimulator", "SimEvent", "terrain_attitude"),
     "scenarios": ("make_world",),
     "session": ("SimSession",),
-    "transforms": ("Pose2D", "Pose3D"),
+    "transforms": ("Pose2D", "Pose3D", "raised"),
     "world": ("SCENARIOS", "OBSTACLE_KINDS", "Look", "Obstacles", "World", "groups_from_classes"),
 }
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}

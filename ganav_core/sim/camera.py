@@ -1,9 +1,11 @@
-"""Pinhole camera: intrinsics, its pose on the robot, and a vectorised renderer (RGB + exact classes).
+"""Camera: intrinsics and lens, its pose on the robot, and a vectorised renderer (RGB + exact classes).
 
 Pixel (u, v) has its centre at integer coordinates (OpenCV convention); the principal point is
 the image centre, cx = (W - 1) / 2, cy = (H - 1) / 2; fx = fy = (W / 2) / tan(hfov / 2). A world
-point projects with K and the world -> camera_optical transform to the pixel whose centre ray
-the renderer traced, so projection and rendering agree exactly. No distortion.
+point projects with K, the lens and the world -> camera_optical transform to the pixel whose ray
+the renderer traced, so projection and rendering agree. A pinhole spec is traced pixel by pixel;
+a spec with a lens (`distortion_model`, `distortion`) is traced as a larger pinhole image with the
+same fx, fy and resampled through the lens (ganav_core.sim.lens).
 """
 from __future__ import annotations
 
@@ -16,6 +18,7 @@ from ..geometry import CameraModel, base_from_camera
 from ..groups import IGNORE_INDEX, RUGD_CLASS_ID
 from ..robots import CameraMount, CameraSpec
 from .appearance import DETAIL_AMPLITUDE, DETAIL_TEXELS_PER_M, OBSTACLE_ALBEDO, cloud_tile, detail_tile
+from .lens import LensResampler
 from .obstacle_pass import BLOCK, ObstaclePass
 from .raycast import ELLIPSOID, HCYL, VCYL, TerrainCaster, normals, primitives_of
 from .transforms import Pose3D, rotate_columns
@@ -33,7 +36,7 @@ base_to_optical = base_from_camera
 
 
 def camera_intrinsics(spec: CameraSpec = CameraSpec()) -> CameraModel:
-    """Intrinsics of a camera spec (square pixels, centred principal point)."""
+    """Intrinsics of a camera spec (square pixels, centred principal point) with its lens."""
     return CameraModel.from_spec(spec)
 
 
@@ -46,7 +49,9 @@ class CameraRenderer:
     """Renders a world from a robot pose: `render(pose) -> (rgb uint8 HxWx3, class_ids uint8 HxW)`.
 
     Class ids are RUGD ids, sky = 6, 255 where the ground lies outside the map. After a call,
-    `range_m` holds the distance along each pixel ray (inf for sky) and `depth` the optical z.
+    `range_image` holds the distance along each pixel ray (inf for sky) and `depth` the optical z.
+    `intrinsics` is the camera the images come from (its lens included); `render_camera` the
+    pinhole that is traced (that camera itself, or for a lens one with its fx, fy covering its view).
     """
 
     def __init__(self, world: World, spec: CameraSpec = CameraSpec(), mount: CameraMount = CameraMount(),
@@ -55,7 +60,10 @@ class CameraRenderer:
         self.spec = spec
         self.mount = mount
         self.intrinsics = camera_intrinsics(spec)
-        k = self.intrinsics
+        self.lens = LensResampler(self.intrinsics) if self.intrinsics.is_distorted else None
+        self.render_camera = self.lens.render_camera if self.lens is not None else self.intrinsics
+        k = self.render_camera
+        out = self.intrinsics
         # Pixels are processed column by column, bottom to top: along that order the ray
         # azimuth and slope both grow, so the terrain search sees nearly sorted queries.
         # The grid is padded to whole 8x8 blocks (extra pixels right and below, cropped on output).
@@ -81,7 +89,7 @@ class CameraRenderer:
         packed = np.zeros(texture.shape[:2] + (4,), np.uint8)
         packed[..., :3] = texture
         self._texture = packed.view(np.uint32).ravel()  # one gather fetches a texel's RGB
-        radius = np.hypot((u - k.cx) / k.width, (v - k.cy) / k.height)
+        radius = np.hypot((u - k.cx) / out.width, (v - k.cy) / out.height)
         # Vignetting, with the 0..255 output scale folded in.
         self._vignette = (255.0 * (1.0 - 0.35 * radius**2)).astype(np.float32)
         # Colours are kept as three channel planes (3, pixels), reused between frames: whole-plane
@@ -91,25 +99,29 @@ class CameraRenderer:
         self.range_m = np.full(width_pad * height_pad, np.inf, np.float32)
 
     def _to_image(self, values: np.ndarray) -> np.ndarray:
-        """Pixel-order values (column-major, bottom-up) as an HxW(xC) image."""
-        k = self.intrinsics
+        """Pixel-order values (column-major, bottom-up) as an HxW(xC) image of the render camera."""
+        k = self.render_camera
         grid = values.reshape(self._pad + values.shape[1:])[:, ::-1]  # now (u, v) with v growing
         return np.ascontiguousarray(np.swapaxes(grid[: k.width, : k.height], 0, 1))
 
     def _plane_to_image(self, plane: np.ndarray) -> np.ndarray:
         """One uint8 pixel-order plane as an HxW image (a 90 degree turn of the (u, j) grid)."""
-        k = self.intrinsics
+        k = self.render_camera
         return cv2.rotate(plane.reshape(self._pad), cv2.ROTATE_90_COUNTERCLOCKWISE)[: k.height, : k.width]
+
+    def _through_lens(self, image: np.ndarray) -> np.ndarray:
+        return image if self.lens is None else self.lens.nearest(image)
 
     @property
     def depth(self) -> np.ndarray:
         """Optical-frame z of the last render's hits (HxW, inf for sky)."""
-        return self._to_image(self.range_m * self._inv_norm)
+        return self._through_lens(self._to_image(self.range_m * self._inv_norm))
 
     @property
     def range_image(self) -> np.ndarray:
-        """Distance along each pixel's ray in the last render (HxW, inf for sky)."""
-        return self._to_image(self.range_m)
+        """Distance along each pixel's ray in the last render (HxW, inf for sky); through a lens, along
+        the traced ray nearest the pixel's own."""
+        return self._through_lens(self._to_image(self.range_m))
 
     def render(self, robot_pose: Pose3D) -> tuple[np.ndarray, np.ndarray]:
         return self.render_from(camera_pose(robot_pose, self.mount))
@@ -155,6 +167,8 @@ class CameraRenderer:
             np.clip(plane, 0.0, 255.0, out=plane)
             channels.append(self._plane_to_image(plane.astype(np.uint8)))
         labels = np.ascontiguousarray(self._plane_to_image(classes))
+        if self.lens is not None:
+            return self.lens.colour(cv2.merge(channels)), self.lens.nearest(labels)
         return cv2.merge(channels), labels
 
     # -- shading -------------------------------------------------------------------------------

@@ -28,7 +28,7 @@ from .camera import CameraRenderer
 from .preview import colour_labels
 from .robot import footprint_samples, terrain_attitude
 from .scenarios import SCENARIOS, make_world
-from .transforms import Pose3D
+from .transforms import Pose3D, raised
 from .world import WATER, World
 
 FRAMES_DIR = "RUGD_frames-with-annotations"
@@ -44,7 +44,8 @@ class DatasetReport:
     skipped: bool = False
 
 
-def _pick_pose(world: World, rng: np.random.Generator, half_x: float, half_y: float) -> Pose3D:
+def _pick_pose(world: World, rng: np.random.Generator, half_x: float, half_y: float, base_height: float) -> Pose3D:
+    """A base_link pose (base_height above the ground) on the route or a random passable place."""
     circles = world.obstacles.footprint_circles()
     x0, x1, y0, y1 = world.extent
     for _ in range(200):
@@ -65,9 +66,9 @@ def _pick_pose(world: World, rng: np.random.Generator, half_x: float, half_y: fl
         if len(circles) and np.min(np.hypot(circles[:, 0] - x, circles[:, 1] - y) - circles[:, 2]) < 0.8:
             continue
         z, roll, pitch = terrain_attitude(world, x, y, yaw, footprint_samples(half_x, half_y))
-        return Pose3D(float(x), float(y), z, roll, pitch, float(yaw))
-    return Pose3D(world.start.x, world.start.y, float(world.height_at(world.start.x, world.start.y)), 0.0, 0.0,
-                  world.start.yaw)
+        return raised(Pose3D(float(x), float(y), z, roll, pitch, float(yaw)), base_height)
+    return raised(Pose3D(world.start.x, world.start.y, float(world.height_at(world.start.x, world.start.y)), 0.0, 0.0,
+                         world.start.yaw), base_height)
 
 
 def _check_out(out: Path, recipe: dict) -> bool:
@@ -137,7 +138,7 @@ def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width
                     renderers[key] = CameraRenderer(world, spec)
                 renderer = renderers[key]
                 renderer.mount = mount
-                pose = _pick_pose(world, rng, profile.footprint_half_x, profile.footprint_half_y)
+                pose = _pick_pose(world, rng, profile.footprint_half_x, profile.footprint_half_y, profile.base_height)
                 rgb, classes = renderer.render(pose)
                 name = f"{scenario}_{frame:05d}.png"
                 cv2.imwrite(str(tmp / FRAMES_DIR / scenario / name), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))

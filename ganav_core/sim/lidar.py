@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ..geometry import rigid, rotation_rpy
+from ..geometry import base_from_lidar
 from ..robots import LidarMount, LidarSpec
 from .appearance import REFLECTIVITY
 from .obstacle_pass import centres_in_sensor_frame
@@ -22,10 +22,8 @@ from .world import WATER, World
 LIDAR_FRAME = "lidar"
 
 
-def base_to_lidar(mount: LidarMount) -> np.ndarray:
-    """4x4 transform of the lidar frame in base_link."""
-    rotation = rotation_rpy(math.radians(mount.roll_deg), math.radians(mount.pitch_deg), math.radians(mount.yaw_deg))
-    return rigid(rotation, [mount.x, mount.y, mount.z])
+# The LiDAR's frame in base_link (its rotation from the angles or the quaternion).
+base_to_lidar = base_from_lidar
 
 
 def lidar_pose(robot_pose: Pose3D, mount: LidarMount) -> np.ndarray:

@@ -18,7 +18,7 @@ from .camera import CameraRenderer
 from .expert import expert_route
 from .robot import footprint_samples, terrain_attitude
 from .scenarios import make_world
-from .transforms import Pose3D
+from .transforms import Pose3D, raised
 from .world import WATER, World, groups_from_classes
 
 RUGD_PALETTE = np.zeros((256, 3), np.uint8)
@@ -75,15 +75,17 @@ def top_down_map(world: World, path: np.ndarray | None = None, pixels_per_m: flo
     return image
 
 
-def pose_on_route(world: World, path: np.ndarray, distance: float, half_x: float, half_y: float) -> Pose3D:
-    """The robot pose `distance` metres along a path, facing along it, resting on the terrain."""
+def pose_on_route(world: World, path: np.ndarray, distance: float, half_x: float, half_y: float,
+                  base_height: float = 0.0) -> Pose3D:
+    """The robot's base_link pose `distance` metres along a path, facing along it, resting on the terrain
+    (`base_height` above the ground under its centre, as the profile's `robot.base_height`)."""
     arc = arc_lengths(path)
     i = int(np.clip(np.searchsorted(arc, distance), 1, len(path) - 1))
     x, y = path[i - 1]
     ahead = path[min(len(path) - 1, i + 4)]
     yaw = float(np.arctan2(ahead[1] - y, ahead[0] - x))
     z, roll, pitch = terrain_attitude(world, float(x), float(y), yaw, footprint_samples(half_x, half_y))
-    return Pose3D(float(x), float(y), z, roll, pitch, yaw)
+    return raised(Pose3D(float(x), float(y), z, roll, pitch, yaw), base_height)
 
 
 def _most_water_distance(world: World, path: np.ndarray, profile) -> float:
@@ -93,7 +95,8 @@ def _most_water_distance(world: World, path: np.ndarray, profile) -> float:
     small = CameraRenderer(world, CameraSpec(160, 120, profile.camera.horizontal_fov_deg), profile.camera_mount)
     best, best_count = 4.0, -1
     for distance in np.arange(4.0, min(60.0, len(path) * 0.25), 3.0):
-        pose = pose_on_route(world, path, float(distance), profile.footprint_half_x, profile.footprint_half_y)
+        pose = pose_on_route(world, path, float(distance), profile.footprint_half_x, profile.footprint_half_y,
+                             profile.base_height)
         count = int(np.count_nonzero(small.render(pose)[1] == WATER))
         if count > best_count:
             best, best_count = float(distance), count
@@ -113,7 +116,7 @@ def write_preview(out_dir: str | Path, scenario: str, seed: int, robot: str = "j
     path = expert_route(world, profile)
     if distance is None:
         distance = _most_water_distance(world, path, profile)
-    pose = pose_on_route(world, path, distance, profile.footprint_half_x, profile.footprint_half_y)
+    pose = pose_on_route(world, path, distance, profile.footprint_half_x, profile.footprint_half_y, profile.base_height)
     rgb, classes = CameraRenderer(world, profile.camera, profile.camera_mount).render(pose)
     groups = groups_from_classes(classes)
     files = {

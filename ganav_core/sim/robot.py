@@ -1,6 +1,11 @@
 """Robot motion on the terrain: unicycle kinematics under the profile's limits, attitude from the
 ground under the footprint, collisions with obstacles, water entry, and odometry.
 
+The robot's state (x, y, yaw and the attitude z, roll, pitch) is its base_footprint: the ground
+under the footprint's centre, on the plane fitted to the ground under the footprint. base_link sits
+the profile's `robot.base_height` up that plane's normal; `pose` and the odometry are base_link's,
+and the sensors hang from it by their mounts.
+
 Odometry follows nav_msgs/Odometry: pose in `odom`, twist in `base_link`. `odom` coincides with
 the world frame at t = 0; without noise the odometry pose is the true pose, with noise the
 planar pose integrates noisy wheel speeds and drifts (z, roll, pitch stay true, as from an IMU).
@@ -14,7 +19,7 @@ from enum import StrEnum
 import numpy as np
 
 from ..robots import RobotProfile
-from .transforms import Pose2D, Pose3D, wrap_angle
+from .transforms import Pose2D, Pose3D, raised, wrap_angle
 from .world import KIND_ID, WATER, World
 
 
@@ -97,6 +102,7 @@ class RobotSimulator:
                  odometry_noise: OdometryNoise = OdometryNoise(), seed: int = 0):
         self.world = world
         self.profile = profile
+        self.base_height = float(profile.base_height)
         start = start or world.start
         self.x, self.y, self.yaw = float(start.x), float(start.y), float(start.yaw)
         self.v = 0.0
@@ -120,9 +126,14 @@ class RobotSimulator:
 
     # -- state ----------------------------------------------------------------------------------
     @property
-    def pose(self) -> Pose3D:
-        """True pose of base_link in the world."""
+    def footprint_pose(self) -> Pose3D:
+        """True pose of base_footprint (on the ground under the robot's centre) in the world."""
         return Pose3D(self.x, self.y, self.z, self.roll, self.pitch, self.yaw)
+
+    @property
+    def pose(self) -> Pose3D:
+        """True pose of base_link in the world: base_height above base_footprint."""
+        return raised(self.footprint_pose, self.base_height)
 
     @property
     def collided(self) -> bool:
@@ -214,7 +225,7 @@ class RobotSimulator:
         n = self.noise
         pose_var = 1e-6 if not n.enabled else max(1e-6, (n.linear_std + n.linear_scale_std) ** 2)
         twist_var = 1e-6 if not n.enabled else max(1e-6, n.linear_std**2 + (n.linear_scale_std * abs(v)) ** 2)
-        pose = Pose3D(self.odom_x, self.odom_y, self.z, self.roll, self.pitch, self.odom_yaw)
+        pose = raised(Pose3D(self.odom_x, self.odom_y, self.z, self.roll, self.pitch, self.odom_yaw), self.base_height)
         return Odometry(
             stamp=self.time, pose=pose, linear=(v, 0.0, 0.0), angular=(0.0, 0.0, w),
             pose_covariance=_diag([pose_var, pose_var, 1e-4, 1e-4, 1e-4, pose_var]),

@@ -1,7 +1,8 @@
 """One simulated robot in one world: motion, odometry, camera and LiDAR together.
 
 The bag maker and the ROS sim node drive this: `step(v, w, dt)` moves the robot, and
-`camera_frame()`, `lidar_scan()`, `odometry()` read the sensors at the current state.
+`camera_frame()`, `lidar_scan()`, `odometry()` read the sensors at the current state. `pose` is
+base_link's (the profile's `robot.base_height` above the ground); the sensors hang from it by their mounts.
 """
 from __future__ import annotations
 

@@ -92,6 +92,15 @@ class Pose3D:
         return rigid(self.rotation, self.position)
 
 
+def raised(pose: Pose3D, height: float) -> Pose3D:
+    """The pose of a frame `height` metres up the z axis of `pose` (base_link over base_footprint);
+    `pose` itself at height 0."""
+    if height == 0:
+        return pose
+    up = pose.rotation[:, 2] * float(height)
+    return Pose3D(pose.x + float(up[0]), pose.y + float(up[1]), pose.z + float(up[2]), pose.roll, pose.pitch, pose.yaw)
+
+
 @dataclass(frozen=True)
 class Pose2D:
     """A planar pose (x, y, yaw) in the world frame, e.g. a start or goal."""
