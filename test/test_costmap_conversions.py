@@ -1,9 +1,9 @@
 """PointCloud2 and CameraInfo conversions of the costmap node (rclpy messages and rosbags ones)."""
 import re
 
-import cv2
 import numpy as np
 import pytest
+from lens_oracle import opencv_pixels
 
 pytest.importorskip("sensor_msgs")
 
@@ -156,12 +156,7 @@ def _points_in_view():
 
 
 def _opencv_pixels(model, d, points, k=K640):
-    k = np.asarray(k, np.float64).reshape(3, 3)
-    if model == "equidistant":
-        out, _ = cv2.fisheye.projectPoints(points.reshape(1, -1, 3), np.zeros(3), np.zeros(3), k, np.asarray(d))
-    else:
-        out, _ = cv2.projectPoints(points.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), k, np.asarray(d, np.float64))
-    return out.reshape(-1, 2)
+    return opencv_pixels(points, model, d, k)
 
 
 @pytest.mark.parametrize("make", [_info, _bag_info], ids=["rclpy", "rosbags"])

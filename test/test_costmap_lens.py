@@ -8,6 +8,7 @@ import math
 import cv2
 import numpy as np
 import pytest
+from lens_oracle import opencv_pixels
 
 from ganav_core.costmap import NOT_SEEN, Costmap, CostmapConfig
 from ganav_core.geometry import CameraModel, base_from_camera, planar_pose_matrix
@@ -56,13 +57,7 @@ def _costmap(camera: CameraModel, base_height: float = 0.0, **config) -> Costmap
 
 
 def _opencv_pixels(camera: CameraModel, optical: np.ndarray) -> np.ndarray:
-    zero = np.zeros(3)
-    if camera.distortion_model == "equidistant":
-        pixels, _ = cv2.fisheye.projectPoints(optical.reshape(-1, 1, 3), zero, zero, camera.K,
-                                              np.array(camera.distortion))
-    else:
-        pixels, _ = cv2.projectPoints(optical, zero, zero, camera.K, np.array(camera.distortion))
-    return pixels.reshape(-1, 2)
+    return opencv_pixels(optical, camera.distortion_model, camera.distortion, camera.K)
 
 
 def _optical(costmap: Costmap, heights: np.ndarray) -> np.ndarray:

@@ -5,6 +5,7 @@ import math
 import cv2
 import numpy as np
 import pytest
+from lens_oracle import opencv_pixels
 
 from ganav_core.errors import GanavError
 from ganav_core.geometry import (
@@ -111,14 +112,7 @@ LENSES = [
 
 
 def _opencv_pixels(camera: CameraModel, points: np.ndarray) -> np.ndarray:
-    """(N, 2) pixels of optical-frame points by OpenCV's own projection of the camera's lens."""
-    zero = np.zeros(3)
-    if camera.distortion_model == "equidistant":
-        pixels, _ = cv2.fisheye.projectPoints(points.reshape(-1, 1, 3), zero, zero, camera.K,
-                                              np.array(camera.distortion))
-    else:
-        pixels, _ = cv2.projectPoints(points, zero, zero, camera.K, np.array(camera.distortion))
-    return pixels.reshape(-1, 2)
+    return opencv_pixels(points, camera.distortion_model, camera.distortion, camera.K)
 
 
 @pytest.mark.parametrize("model,coefficients", LENSES)

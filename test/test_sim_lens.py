@@ -11,6 +11,7 @@ import math
 import cv2
 import numpy as np
 import pytest
+from lens_oracle import opencv_pixels
 from scipy.spatial.transform import Rotation
 from test_sim_fixtures import make_test_world, pole, tree
 
@@ -45,13 +46,7 @@ def extrinsics(pose: Pose3D, mount: CameraMount):
 def opencv_project(points, r_wo, origin, model, coefficients, k):
     """Pixels of world points through the lens, with OpenCV."""
     rvec, _ = cv2.Rodrigues(r_wo.T)
-    tvec = -r_wo.T @ origin
-    d = np.asarray(coefficients, float)
-    if model == "equidistant":
-        pixels, _ = cv2.fisheye.projectPoints(points.reshape(-1, 1, 3), rvec, tvec, k, d)
-    else:
-        pixels, _ = cv2.projectPoints(points, rvec, tvec, k, d)
-    return pixels.reshape(-1, 2)
+    return opencv_pixels(points, model, coefficients, k, rvec.ravel(), -r_wo.T @ origin)
 
 
 def opencv_undistort(u, v, model, coefficients, k):
