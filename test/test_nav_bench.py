@@ -180,6 +180,7 @@ def test_cli_runs_one_ground_truth_trial_with_figures_in_range(tmp_path, capsys)
     assert doc["truth_grouping"] == load_checkpoint(SHIPPED_CHECKPOINT).meta["grouping"]["name"]
     r = doc["trial_results"][0]
     assert r["outcome"] == "reached" and r["success"] and not r["events"]
+    assert r["cause"] == "" and not r["failure_facts"] and not (tmp_path / "failures").exists()
     track = np.asarray(r["trajectory"])
     assert list(track[0, 1:3]) == pytest.approx(list(_world_start("walkway", 1)), abs=1e-3)
     assert r["straight_distance_m"] - 0.35 <= r["path_length_m"] <= 1.5 * r["straight_distance_m"] + 1.0

@@ -7,8 +7,8 @@ Each trial (scenario, seed) is driven by every planner: elevation only (TERP-lik
 segmentation + elevation (the shipped checkpoint, or --checkpoint), ground truth + elevation
 (the upper bound) and, with --segformer-checkpoint, SegFormer-B0 + elevation. Prints the table in
 the paper's layout beside the paper's figures, the acceptance checks (GA-Nav against elevation only and
-ground truth, nav_bench/report.py TARGETS), and writes the JSON and one
-PNG of trajectories per scenario.
+ground truth, nav_bench/report.py TARGETS) and each failed trial's cause (nav_bench/failures.py), and writes
+the JSON, one PNG of trajectories per scenario and one picture per failed trial (OUT/failures/).
 """
 from __future__ import annotations
 
@@ -101,11 +101,14 @@ def truth_grouping(args):
 
 def run(args) -> int:
     from ..nav_bench.report import (
+        format_failure_causes,
+        format_failure_causes_markdown,
         format_markdown,
         format_outcomes,
         format_table,
         format_targets,
         summarise,
+        write_failure_pngs,
         write_json,
         write_trajectory_pngs,
     )
@@ -129,6 +132,7 @@ def run(args) -> int:
           + (f"; ground truth grouped by {truth.name}" if truth else ""))
     print(format_table(run_, summary, missing))
     print(format_outcomes(run_, summary) + "\n")
+    print(format_failure_causes(run_) + "\n")
     print(format_targets(summary))
     per_trial = {p: summary["overall"][p]["wall_time_per_trial_s"] for p in planners}
     print("wall time per trial: " + ", ".join(f"{p} {v:.0f} s" for p, v in per_trial.items() if v is not None)
@@ -138,13 +142,17 @@ def run(args) -> int:
     if out is not None:
         for path in write_trajectory_pngs(out, run_):
             print(f"wrote {path}")
+        failures = write_failure_pngs(out, run_)
+        if failures:
+            print(f"wrote {len(failures)} failure picture(s) to {out / 'failures'}")
     if args.json:
         write_json(Path(args.json), run_, summary, extra)
         print(f"wrote {args.json}")
     if args.markdown:
         Path(args.markdown).parent.mkdir(parents=True, exist_ok=True)
         Path(args.markdown).write_text(format_markdown(run_, summary, missing) + "\n\n" + format_targets(summary)
-                                       + "\n\n```\n" + format_outcomes(run_, summary) + "\n```\n")
+                                       + "\n\n```\n" + format_outcomes(run_, summary) + "\n```\n\n"
+                                       + format_failure_causes_markdown(run_) + "\n")
         print(f"wrote {args.markdown}")
     return 0
 

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .config import ELEVATION, GANAV, PLANNER_LABELS, SEGFORMER, SEGMENTING, TRUTH, TrialOutcome
+from .failures import cause_counts
 from .runner import BenchmarkRun
 
 # The paper's GA-Nav figures per scenario (its navigation table; real robots, >= 10 trials each).
@@ -181,7 +182,10 @@ def write_json(path: Path, run: BenchmarkRun, summary: dict, extra: dict | None 
                                "variant": run.checkpoint_variants.get(p)} for p, s in run.segmenters.items()},
            "truth_grouping": run.truth_grouping.name if run.truth_grouping is not None else "rugd_6",
            "paper_ganav": {k: dict(zip(PAPER_SCENARIOS, v)) for k, v in PAPER_GANAV.items()},
-           **summary, **(extra or {}), "trial_results": [r.to_dict() for r in run.results]}
+           **summary, **(extra or {}),
+           "failure_causes": [{"scenario": s, "planner": p, "cause": c, "trials": n}
+                              for s, p, c, n in cause_counts(run.results)],
+           "trial_results": [r.to_dict() for r in run.results]}
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     Path(path).write_text(json.dumps(_plain(doc), indent=1, allow_nan=False))
 
@@ -246,5 +250,134 @@ def write_trajectory_pngs(out_dir: Path, run: BenchmarkRun, max_worlds: int = 3,
         picture = np.vstack([np.hstack(tiles), legend])
         path = out_dir / f"nav_{scenario}.png"
         cv2.imwrite(str(path), cv2.cvtColor(picture, cv2.COLOR_RGB2BGR))
+        written.append(path)
+    return written
+
+
+def format_failure_causes(run: BenchmarkRun) -> str:
+    """Each failed trial's cause, one line per trial."""
+    lines = ["Why the failed trials failed"]
+    for r in run.results:
+        if not r.success and r.cause:
+            lines.append(f"  {r.scenario} seed {r.seed} {r.planner}: {r.cause}")
+    return "\n".join(lines if len(lines) > 1 else lines + ["  (none failed)"])
+
+
+def format_failure_causes_markdown(run: BenchmarkRun) -> str:
+    """The "Failure causes" table: failed trials per cause, planner and scenario."""
+    rows = sorted(cause_counts(run.results), key=lambda k: (run.scenarios.index(k[0]), run.planners.index(k[1]), k[2]))
+    lines = ["### Failure causes", "", "| scenario | planner | cause | trials |", "|---|---|---|---|"]
+    lines += [f"| {s} | {PLANNER_LABELS[p]} | {c} | {n} |" for s, p, c, n in rows]
+    if not rows:
+        lines.append("| - | - | no trial failed | 0 |")
+    return "\n".join(lines)
+
+
+def _world_pixels(world, pixels_per_m: float):
+    x0, y1 = world.origin[0], world.extent[3]
+    return lambda x, y: np.stack([(np.asarray(x, float) - x0) * pixels_per_m,
+                                  (y1 - np.asarray(y, float)) * pixels_per_m], -1)
+
+
+def failure_picture(result, world, pixels_per_m: float = 10.0, zoom_pixels_per_m: float = 30.0) -> np.ndarray:
+    """RGB picture of a failed trial: the world from above with the trajectory and the costmap window (left),
+    and the window zoomed in (right): the last costmap the planner got over the world (lethal red, inflated
+    orange, cost darkened), the footprint at the end pose, the obstacle hit or the place it ended."""
+    import cv2
+
+    from ..sim.preview import top_down_map
+
+    snap = result.failure_snapshot
+    colour = PATH_COLOURS[result.planner]
+    panels = []
+    for scale in (pixels_per_m, zoom_pixels_per_m):
+        image = np.ascontiguousarray(top_down_map(world, None, scale))
+        to_px = _world_pixels(world, scale)
+        if snap.cost is not None:
+            rows, cols = snap.cost.shape
+            left, top = to_px(snap.origin_x, snap.origin_y + rows * snap.resolution)
+            size = (int(round(cols * snap.resolution * scale)), int(round(rows * snap.resolution * scale)))
+            if scale == zoom_pixels_per_m:
+                # Costs over the world: darker is costlier, lethal red, inflated orange, unknown untouched.
+                cost = snap.cost[::-1].astype(np.int16)
+                tint = np.zeros((rows, cols, 4), np.float32)
+                known = cost >= 0
+                tint[..., 3] = np.where(known, 0.55 * np.clip(cost, 0, 100) / 100.0, 0.0)
+                blocked = snap.blocked[::-1]
+                tint[blocked & (cost < 100)] = (255, 150, 0, 0.45)
+                tint[cost >= 100] = (230, 0, 0, 0.7)
+                layer = cv2.resize(tint, size, interpolation=cv2.INTER_NEAREST)
+                image = _paste_blend(image, layer, int(round(left)), int(round(top)))
+            cv2.rectangle(image, (int(round(left)), int(round(top))),
+                          (int(round(left)) + size[0], int(round(top)) + size[1]), (255, 255, 255), 1)
+        xy = np.asarray(result.trajectory, float)[:, 1:3]
+        pts = np.round(to_px(xy[:, 0], xy[:, 1])).astype(np.int32).reshape(-1, 1, 2)
+        cv2.polylines(image, [pts], False, (255, 255, 255), 4, cv2.LINE_AA)
+        cv2.polylines(image, [pts], False, colour, 2, cv2.LINE_AA)
+        x, y, yaw = snap.pose
+        if snap.obstacle >= 0:
+            obs = world.obstacles
+            centre = tuple(int(v) for v in np.round(to_px(obs.x[snap.obstacle], obs.y[snap.obstacle])))
+            i = snap.obstacle
+            radius = obs.length[i] / 2 if obs.kind_name(i) == "log" else obs.radius[i]
+            cv2.circle(image, centre, max(4, int(radius * scale) + 4), (255, 0, 255), 2, cv2.LINE_AA)
+        else:
+            end = tuple(int(v) for v in np.round(to_px(x, y)))
+            cv2.drawMarker(image, end, (255, 0, 255), cv2.MARKER_TILTED_CROSS, 14, 2)
+        c, s = math.cos(yaw), math.sin(yaw)
+        corners = np.array([[1, 1], [1, -1], [-1, -1], [-1, 1]], float) * (snap.half_x, snap.half_y)
+        foot = to_px(x + c * corners[:, 0] - s * corners[:, 1], y + s * corners[:, 0] + c * corners[:, 1])
+        cv2.polylines(image, [np.round(foot).astype(np.int32).reshape(-1, 1, 2)], True, (0, 0, 0), 3, cv2.LINE_AA)
+        cv2.polylines(image, [np.round(foot).astype(np.int32).reshape(-1, 1, 2)], True, (255, 255, 0), 1,
+                      cv2.LINE_AA)
+        goal = tuple(int(v) for v in np.round(to_px(*snap.goal)))
+        cv2.drawMarker(image, goal, (255, 40, 40), cv2.MARKER_STAR, 14, 2)
+        if scale == zoom_pixels_per_m and snap.cost is not None:
+            image = image[max(int(round(top)), 0):max(int(round(top)) + size[1], 0),
+                          max(int(round(left)), 0):max(int(round(left)) + size[0], 0)]
+        panels.append(image)
+    height = panels[0].shape[0]
+    if panels[1].size == 0:
+        panels[1] = np.zeros((height, height, 3), np.uint8)
+    zoom = panels[1]
+    panels[1] = cv2.resize(zoom, (max(1, int(round(zoom.shape[1] * height / zoom.shape[0]))), height),
+                           interpolation=cv2.INTER_AREA)
+    picture = np.hstack(panels)
+    title = np.full((44, picture.shape[1], 3), 255, np.uint8)
+    cv2.putText(title, f"{result.scenario} seed {result.seed} {PLANNER_LABELS[result.planner]}: {result.outcome}",
+                (6, 16), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1, cv2.LINE_AA)
+    cv2.putText(title, result.cause[:170], (6, 36), cv2.FONT_HERSHEY_SIMPLEX, 0.36, (0, 0, 0), 1, cv2.LINE_AA)
+    return np.vstack([title, picture])
+
+
+def _paste_blend(image: np.ndarray, layer: np.ndarray, left: int, top: int) -> np.ndarray:
+    """Blend an RGBA float layer onto the image with its top-left corner at (left, top), clipped to the image."""
+    h, w = image.shape[:2]
+    lh, lw = layer.shape[:2]
+    x0, y0, x1, y1 = max(left, 0), max(top, 0), min(left + lw, w), min(top + lh, h)
+    if x0 >= x1 or y0 >= y1:
+        return image
+    part = layer[y0 - top:y1 - top, x0 - left:x1 - left]
+    alpha = part[..., 3:4]
+    region = image[y0:y1, x0:x1].astype(np.float32)
+    image[y0:y1, x0:x1] = np.round(region * (1 - alpha) + part[..., :3] * alpha).astype(np.uint8)
+    return image
+
+
+def write_failure_pngs(out_dir: Path, run: BenchmarkRun) -> list[Path]:
+    """One picture per failed trial: OUT/failures/<scenario>_seed<N>_<planner>.png."""
+    import cv2
+
+    from ..sim.scenarios import make_world
+
+    written = []
+    worlds = {}
+    for r in run.results:
+        if r.success or r.failure_snapshot is None or len(r.trajectory) < 1:
+            continue
+        world = worlds.setdefault((r.scenario, r.seed), make_world(r.scenario, r.seed))
+        path = Path(out_dir) / "failures" / f"{r.scenario}_seed{r.seed}_{r.planner}.png"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        cv2.imwrite(str(path), cv2.cvtColor(failure_picture(r, world), cv2.COLOR_RGB2BGR))
         written.append(path)
     return written
