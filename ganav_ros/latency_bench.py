@@ -44,7 +44,7 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from ganav_core.bench.latency_figures import COUNTERS, loss_figures, merge_phases, phase_figures
+from ganav_core.bench.latency_figures import COUNTERS, loss_figures, merge_phases, phase_figures, side_by_side
 from ganav_core.errors import GanavError
 from ganav_core.paths import params_dir
 
@@ -435,14 +435,8 @@ def _fmt(value, digits: int = 0) -> str:
     return "-" if value is None or (isinstance(value, float) and not math.isfinite(value)) else f"{value:.{digits}f}"
 
 
-def side_by_side(stacks: list[dict]) -> list[tuple[str, str, dict, dict]]:
-    """(camera label, rate, with-profile figures, without-profile figures) rows; {} where not measured."""
-    rows: dict[tuple[str, str], dict[str, dict]] = {}
-    for s in stacks:
-        label = Camera(s["encoding"], s["width"], s["height"]).label
-        for rate, figures in s["by_rate"].items():
-            rows.setdefault((label, rate), {})[s["profile"]] = figures
-    return [(label, rate, got.get("with", {}), got.get("without", {})) for (label, rate), got in rows.items()]
+def _camera_label(stack: dict) -> str:
+    return Camera(stack["encoding"], stack["width"], stack["height"]).label
 
 
 def _cells(r: dict) -> list[str]:
@@ -461,7 +455,7 @@ def print_report(result: dict) -> None:
               f"{' / '.join(f'{x:.1f}' for x in result.get('load_average', []))}")
         print(f"{'':>24}{'with the profile':^32}{'without a profile':^32}")
         print(f"{'camera':>17}{'rate':>7}" + f"{'lost %':>8}{'unans %':>8}{'median':>8}{'p95':>8}" * 2)
-        for label, rate, with_, without in side_by_side(stacks):
+        for label, rate, with_, without in side_by_side(stacks, _camera_label):
             print(f"{label:>17}{float(rate):>5g}Hz" + "".join(f"{c:>8}" for c in _cells(with_) + _cells(without)))
         for s in stacks:
             print(f"segmentation_node after {s['camera']} ({s['profile']} profile): {s['segmentation_node']}")

@@ -7,6 +7,7 @@ import os
 import platform
 from pathlib import Path
 
+from .latency_figures import side_by_side
 from .machine import cpu_model, usable_cores
 
 # The GA-Nav paper's complexity table (Guan et al., RA-L 2022): params (M), GFLOPs (mmcv MACs at
@@ -111,12 +112,8 @@ def _segmentation_section(results: dict) -> list[str]:
 
 def _stack_rows(stacks: list[dict]) -> list[tuple[str, str, dict, dict]]:
     """(camera, rate, figures with the profile, figures without) per camera and rate; {} where not run."""
-    rows: dict[tuple[str, str], dict[str, dict]] = {}
-    for s in stacks:
-        camera = f"{s['encoding']} {s['width']} x {s['height']} ({s['image_bytes'] / 1e3:.0f} kB)"
-        for rate, figures in s["by_rate"].items():
-            rows.setdefault((camera, rate), {})[s["profile"]] = figures
-    return [(camera, rate, got.get("with", {}), got.get("without", {})) for (camera, rate), got in rows.items()]
+    return side_by_side(stacks, lambda s: f"{s['encoding']} {s['width']} x {s['height']} "
+                                          f"({s['image_bytes'] / 1e3:.0f} kB)")
 
 
 def _stack_cells(r: dict) -> list[str]:

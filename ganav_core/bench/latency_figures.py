@@ -72,3 +72,13 @@ def merge_phases(phases: list[dict]) -> dict:
             weight = sum(w for _, w in values)
             out[key][stat] = sum(v * w for v, w in values) / weight if weight else None
     return out
+
+
+def side_by_side(stacks: list[dict], label) -> list[tuple[str, str, dict, dict]]:
+    """(camera label, rate, figures with the profile, figures without) per camera and rate, {} where
+    not measured; `label(stack)` names a stack's camera."""
+    rows: dict[tuple[str, str], dict[str, dict]] = {}
+    for s in stacks:
+        for rate, figures in s["by_rate"].items():
+            rows.setdefault((label(s), rate), {})[s["profile"]] = figures
+    return [(camera, rate, got.get("with", {}), got.get("without", {})) for (camera, rate), got in rows.items()]
