@@ -26,6 +26,7 @@ from ..geometry import path_length
 from ..groups import GROUP_NAMES, Grouping
 from ..paths import params_dir
 from ..planner import Navigator, NavigatorState, load_planner_config
+from ..planner.costs import lethal_cells
 from ..robots import load_robot
 from ..sim.expert import expert_route, route_point
 from ..sim.nav_metrics import false_forbidden_regions, trajectory_roughness, trajectory_selection
@@ -277,13 +278,8 @@ class FailureWatch:
         self.drift = 0.0
 
     def lethal(self, data: np.ndarray) -> np.ndarray:
-        """Lethal cells as the planner reads them (planner/costs.py prepare_grid)."""
-        from ..grid import UNKNOWN
-
-        lethal = data >= self.search.lethal_cost
-        if self.search.unknown_cost >= self.search.lethal_cost:
-            lethal |= data == UNKNOWN
-        return lethal
+        """Lethal cells as the planner reads them."""
+        return lethal_cells(data, self.search)
 
     def handed(self, grid) -> None:
         """A costmap went to the planner: OR its lethal cells into the world grid."""

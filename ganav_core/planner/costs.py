@@ -60,10 +60,20 @@ class PlanningGrid:
         return np.clip(row, 0, rows - 1), np.clip(col, 0, cols - 1), inside
 
 
+def cell_costs(data: np.ndarray, config: SearchConfig) -> np.ndarray:
+    """The cost the search reads per cell (float32): unknown (-1) cells cost `unknown_cost`."""
+    raw = data.astype(np.int16)
+    return np.where(raw == UNKNOWN, config.unknown_cost, np.clip(raw, 0, 100)).astype(np.float32)
+
+
+def lethal_cells(data: np.ndarray, config: SearchConfig) -> np.ndarray:
+    """Cells the search treats as lethal (before inflation)."""
+    return cell_costs(data, config) >= config.lethal_cost
+
+
 def prepare_grid(grid: CostGrid, config: SearchConfig, profile: RobotProfile) -> PlanningGrid:
     """Inflate, ramp and price one costmap (vectorised: OpenCV dilation and distance transform)."""
-    raw = grid.data.astype(np.int16)
-    cost = np.where(raw == UNKNOWN, config.unknown_cost, np.clip(raw, 0, 100)).astype(np.float32)
+    cost = cell_costs(grid.data, config)
     lethal = cost >= config.lethal_cost
     res = grid.resolution
     radius = inflation_radius(config, profile)
