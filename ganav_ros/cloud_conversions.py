@@ -67,14 +67,15 @@ def camera_info_lens(msg, on_unknown: Callable[[str], None] | None = None) -> tu
     plumb_bob and rational_polynomial read D as OpenCV does (k1 k2 p1 p2 k3 k4 k5 k6; a shorter D
     is padded with zeros; non-zero k4..k6 under plumb_bob are read as rational_polynomial, as
     OpenCV reads an 8-value D); equidistant is k1..k4 (OpenCV's fisheye model). Drivers pad D
-    with zeros and publish "" or an all-zero D for no lens: both are "none". An unknown model (or
+    with zeros and publish "" or an all-zero D for no lens: both are "none" (but equidistant with D all
+    zero is the ideal fisheye, as in OpenCV and CameraModel). An unknown model (or
     "" with a non-zero D) calls `on_unknown` with the model's name and is taken as undistorted.
     Non-finite D, or non-zero coefficients the model does not have: BadMessage "distortion"."""
     name = str(msg.distortion_model).strip().lower()
     d = np.asarray(msg.d, np.float64).reshape(-1)
     if not np.all(np.isfinite(d)):
         raise BadMessage("distortion", f"D {d.tolist()} is not finite")
-    if not d.any():
+    if not d.any() and name != "equidistant":  # a zero fisheye is still a fisheye (r = f theta)
         return "none", ()
     if name in ("plumb_bob", "rational_polynomial"):
         size = 8

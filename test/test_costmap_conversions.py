@@ -200,6 +200,12 @@ def test_an_unknown_model_is_reported_and_taken_as_undistorted():
         assert camera == CameraModel(640, 480, 520.0, 515.0, 322.5, 241.0)
     assert unknown == ["fisheye", "kannala_brandt", "''"]
     assert not camera_info_to_model(_info("FISHEYE", [0.0] * 4)).is_distorted  # all zero: nothing to report
+    # equidistant with D all zero is the ideal fisheye (theta = r), not a pinhole: as OpenCV projects it
+    ideal = camera_info_to_model(_info("equidistant", [0.0] * 4))
+    assert ideal.distortion_model == "equidistant" and ideal.is_distorted
+    points = np.array([[1.0, 0.5, 1.0]])
+    np.testing.assert_allclose(ideal.project(points), opencv_pixels(points, "equidistant", [0.0] * 4, ideal.K),
+                               atol=1e-9)
 
 
 def test_unusable_distortion_is_a_bad_message():
