@@ -65,10 +65,14 @@ def test_cells_keep_their_age_and_decay_drops_stale_ones():
     assert costmap.age("elevation")[costmap.layer("elevation") >= 0] == pytest.approx(0.0)
     assert (costmap.layer("semantic") >= 0).sum() == seen.sum()
     costmap.update_scan(np.zeros((0, 3)), int(15.5 * S), pose)  # 5.5 s after the mask
-    assert not (costmap.layer("semantic") >= 0).any()
+    cx, cy = costmap.window.geometry.cell_centres()
+    near = np.hypot(cx, cy) <= costmap.keep_radius  # beside the robot, out of every sensor's view: kept
+    far = np.hypot(cx, cy) > costmap.keep_radius + 2 * 0.1  # (the keep disc covers whole cells)
+    assert not (costmap.layer("semantic")[far] >= 0).any()
+    assert (costmap.layer("semantic")[near] >= 0).sum() == (seen & near).sum() > 0
     assert (costmap.layer("elevation") >= 0).sum() == 1
     costmap.update_scan(np.zeros((0, 3)), int(18.5 * S), pose)
-    assert not (costmap.layer("fused") >= 0).any()
+    assert not (costmap.layer("fused")[far] >= 0).any()  # the point at 3 m, beyond the keep radius
     keep = Costmap(CostmapConfig(decay_time=0.0), robot=JACKAL)
     keep.update_mask(mask, 10 * S, pose)
     keep.update_scan(np.zeros((0, 3)), 1000 * S, pose)

@@ -92,7 +92,12 @@ class CostmapConfig:
     obstacle_radius: float = field(default=0.4, metadata={"min": 0.0, "max": 5.0})  # m
     # Height ranges within one cell up to this are LiDAR noise, not a step (m).
     height_noise: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0})
-    decay_time: float = field(default=10.0, metadata={"min": 0.0})  # s; older cells are dropped; 0 keeps all
+    decay_time: float = field(default=30.0, metadata={"min": 0.0})  # s; older cells are dropped; 0 keeps all
+    # Cells this near the robot never decay: the sensors cannot see what is beside the robot (below
+    # the LiDAR's lowest beam, under the camera's view), so what they saw there stays until seen
+    # again. None: the sensors' blind radius (where the LiDAR's lowest beam and the camera's lowest
+    # ray meet the ground, the further) plus the footprint's circumscribed radius; 0 turns it off.
+    decay_keep_radius: float | None = field(default=None, metadata={"min": 0.0, "max": 100.0})
     # Elevation projection: gaps between LiDAR rings take the mean height of measured cells this near (m).
     surface_fill_radius: float = field(default=1.0, metadata={"min": 0.0, "max": 20.0})
     occlusion_tolerance_px: float = field(default=1.0, metadata={"min": 0.0, "max": 50.0})

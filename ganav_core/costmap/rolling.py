@@ -11,10 +11,15 @@ it (or onto the measured heights), and the LiDAR filter's heights (the body, the
 are measured from it.
 
 Every update first moves the window to the robot, then drops cells older than `decay_time`
-behind the newest stamp seen. Each cell keeps the stamp of its last observation (`age`).
+behind the newest stamp seen, except within `decay_keep_radius` of the robot: what the sensors saw
+there (a low rock now under the LiDAR's lowest beam) stays until it is measured again. Each cell
+keeps the stamp of its last observation (`age`). `clear_outside(radius)` forgets everything
+further than `radius` from the robot (a recovery behaviour, as Nav2's "clear except region").
 Inputs that would present old data as new are refused with InputRejected (the node counts them).
 """
 from __future__ import annotations
+
+import math
 
 import cv2
 import numpy as np
@@ -37,6 +42,42 @@ from .semantic import NOT_SEEN, SemanticProjector
 from .window import RollingWindow
 
 LAYER_NAMES = ("fused", "semantic", "elevation")
+
+# Azimuths sampled when finding where a (possibly tilted) LiDAR's lowest beam meets the ground.
+_BLIND_AZIMUTHS = 72
+
+
+def lidar_blind_radius(robot: RobotProfile) -> float:
+    """Horizontal distance from base_link within which the LiDAR's lowest beam cannot reach the
+    ground (the furthest over its azimuths; its max range where the beam never comes down)."""
+    mount = base_from_lidar(robot.lidar_mount)
+    lidar = robot.lidar
+    elevation = math.radians(lidar.vertical_min_deg)
+    azimuth = np.linspace(0.0, 2.0 * math.pi, _BLIND_AZIMUTHS, endpoint=False)
+    rays = mount[:3, :3] @ np.stack([np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
+                                     np.full_like(azimuth, math.sin(elevation))])
+    origin = mount[:3, 3]
+    drop = origin[2] + robot.base_height  # the LiDAR's height above the ground
+    with np.errstate(divide="ignore"):
+        t = np.where(rays[2] < -1e-9, drop / -rays[2], np.inf)
+    reach = np.minimum(t, lidar.max_range)
+    ground = np.hypot(origin[0] + reach * rays[0], origin[1] + reach * rays[1])
+    return float(ground.max())
+
+
+def keep_radius(config: CostmapConfig, robot: RobotProfile) -> float:
+    """The radius round the robot within which cells never decay (config.decay_keep_radius resolved)."""
+    if config.decay_keep_radius is not None:
+        return float(config.decay_keep_radius)
+    return lidar_blind_radius(robot) + robot.circumscribed_radius
+
+
+def disc_round_centre(rows: int, cols: int, resolution: float, radius: float) -> np.ndarray:
+    """Bool (rows, cols): cells any part of which may lie within `radius` of a point in the middle
+    cell (rows // 2, cols // 2), where the window keeps the robot."""
+    r = np.arange(rows)[:, None] - rows // 2
+    c = np.arange(cols)[None, :] - cols // 2
+    return np.hypot(r, c) * resolution <= radius + math.sqrt(2.0) * resolution
 
 
 class InputRejected(ValueError):
@@ -73,6 +114,9 @@ class Costmap:
         self.window.add_layer("semantic_stamp", np.float64, -np.inf)
         for name, (dtype, fill) in ElevationStats.LAYERS.items():
             self.window.add_layer(name, dtype, fill)
+        self.keep_radius = keep_radius(config, self.robot)
+        self._keep = (disc_round_centre(config.cells, config.cells, config.resolution, self.keep_radius)
+                      if self.keep_radius > 0 else np.zeros((config.cells, config.cells), bool))
         self.projector: SemanticProjector | None = None
         self.set_camera(camera if camera is not None else CameraModel.from_spec(self.robot.camera))
         self.stamp_ns = 0  # newest stamp integrated (the output grids carry it)
@@ -118,14 +162,30 @@ class Costmap:
             return
         before = self.now - decay
         w = self.window
-        stale = w["semantic_stamp"] < before
+        stale = (w["semantic_stamp"] < before) & ~self._keep
         w["semantic"][stale] = UNKNOWN
-        gone = (w["elevation_stamp"] < before) & (w["count"] > 0)
-        if gone.any():
+        self._forget((w["elevation_stamp"] < before) & (w["count"] > 0) & ~self._keep)
+
+    def _forget(self, cells: np.ndarray) -> None:
+        """Drop the elevation statistics of these cells (their stamps stay: they count as stale)."""
+        if cells.any():
+            w = self.window
             for name, (_, fill) in ElevationStats.LAYERS.items():
                 if name != "elevation_stamp":
-                    w[name][gone] = fill
+                    w[name][cells] = fill
             self._terms = None
+
+    def clear_outside(self, radius: float) -> int:
+        """Forget every observation further than `radius` m from the robot (semantic and elevation),
+        keeping what is round it; returns the number of cells that held something."""
+        w = self.window
+        far = ~disc_round_centre(w.rows, w.cols, w.resolution, max(float(radius), 0.0))
+        held = far & ((w["semantic"] != UNKNOWN) | (w["count"] > 0))
+        w["semantic"][far] = UNKNOWN
+        w["semantic_stamp"][far] = -np.inf
+        self._forget(far & (w["count"] > 0))
+        w["elevation_stamp"][far] = -np.inf
+        return int(np.count_nonzero(held))
 
     def update_scan(self, points: np.ndarray, stamp_ns: int, odom_T_base: np.ndarray,
                     base_T_sensor: np.ndarray | None = None) -> ScanSummary:

@@ -1,0 +1,73 @@
+"""Obstacle memory: a low obstacle that drops below the LiDAR's lowest beam as the robot closes in
+stays in the map past the decay time; what is far and unseen still decays; clearing round the
+robot keeps the near cells. Scenes from the analytic ray caster of test_costmap_elevation."""
+import math
+
+import numpy as np
+import pytest
+from test_costmap_elevation import cast, footprint_cells
+
+from ganav_core.costmap import Costmap, CostmapConfig
+from ganav_core.costmap.rolling import keep_radius, lidar_blind_radius
+from ganav_core.geometry import base_from_lidar, planar_pose_matrix
+from ganav_core.robots import load_robot
+
+JACKAL = load_robot("jackal")
+LOW_BOX = (3.0, 3.3, -0.15, 0.15, 0.15)  # 0.15 m tall: below the lowest beam within 1.49 m
+BEHIND = (-4.3, -4.0, -0.15, 0.15, 0.3)  # seen from the start, beyond the scanner's range later
+
+
+def drive_up(config: CostmapConfig) -> Costmap:
+    """Approach from x = 0 to 1.5 in 1.5 s (the low box comes into full view, the box behind is
+    seen), then stand at x = 2.3 for 13.5 s: the low box's front is 0.45 m from the bumper and
+    below every beam; the box behind is 6.3 m away, out of the 3.5 m range."""
+    costmap = Costmap(config, robot=JACKAL)
+    stamp = 1_000_000_000
+    for t in np.arange(0.0, 15.0, 0.1):
+        x = t if t < 1.55 else 2.3
+        odom_T_base = planar_pose_matrix(x, 0.0, 0.0)
+        points = cast(odom_T_base @ base_from_lidar(JACKAL.lidar_mount), boxes=[LOW_BOX, BEHIND], max_range=3.5)
+        costmap.update_scan(points, stamp + int(round(t * 1e9)), odom_T_base)
+    return costmap
+
+
+def test_the_lowest_beam_meets_the_ground_where_the_mount_says():
+    # 0.55 m up, lowest beam 15 degrees down: tan(15) = 0.55 / r.
+    assert lidar_blind_radius(JACKAL) == pytest.approx(0.55 / math.tan(math.radians(15.0)), rel=1e-6)
+    assert keep_radius(CostmapConfig(), JACKAL) == pytest.approx(lidar_blind_radius(JACKAL)
+                                                                 + JACKAL.circumscribed_radius)
+    assert keep_radius(CostmapConfig(decay_keep_radius=0.7), JACKAL) == 0.7
+
+
+def test_an_obstacle_that_leaves_the_lidars_view_stays_in_the_map():
+    costmap = drive_up(CostmapConfig(decay_time=10.0))
+    lethal = costmap.layer("elevation") == 100
+    box = footprint_cells(costmap, *LOW_BOX[:4])
+    behind = footprint_cells(costmap, *BEHIND[:4])
+    assert lethal[box].all()  # last measured over 10 s ago, 0.7 m from the robot: kept
+    assert not lethal[behind].any() and (costmap.layer("elevation")[behind] == -1).all()  # 6.3 m away: decayed
+    assert np.isfinite(costmap.age("elevation")[box]).all() and costmap.age("elevation")[box].min() > 10.5
+
+
+def test_without_the_keep_radius_the_low_obstacle_is_forgotten():
+    costmap = drive_up(CostmapConfig(decay_time=10.0, decay_keep_radius=0.0))
+    box = footprint_cells(costmap, *LOW_BOX[:4])
+    assert not (costmap.layer("elevation")[box] == 100).any()
+
+
+def test_clearing_outside_a_radius_keeps_the_cells_round_the_robot():
+    costmap = Costmap(CostmapConfig(decay_time=0.0), robot=JACKAL)
+    stamp = 1_000_000_000
+    for i, x in enumerate(np.arange(0.0, 1.6, 0.1)):
+        odom_T_base = planar_pose_matrix(x, 0.0, 0.0)
+        points = cast(odom_T_base @ base_from_lidar(JACKAL.lidar_mount), boxes=[LOW_BOX, BEHIND])
+        costmap.update_scan(points, stamp + i * 100_000_000, odom_T_base)
+    assert (costmap.layer("elevation")[footprint_cells(costmap, *BEHIND[:4])] == 100).any()
+    cleared = costmap.clear_outside(3.0)  # the robot at x = 1.5: the low box 1.5-1.8 m, the other 5.5 m away
+    cost = costmap.layer("elevation")
+    assert cleared > 0
+    assert (cost[footprint_cells(costmap, *LOW_BOX[:4])] == 100).all()
+    assert (cost[footprint_cells(costmap, *BEHIND[:4])] == -1).all()
+    cx, cy = costmap.window.geometry.cell_centres()
+    distance = np.hypot(cx - 1.5, cy)
+    assert (cost[distance > 3.0 + 3 * 0.1] == -1).all() and (cost[distance < 2.8] >= 0).mean() > 0.3
