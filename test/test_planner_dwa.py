@@ -1,5 +1,5 @@
 """The dynamic window controller: rollouts against the analytic arc, limits, rejection of rollouts
-through inflated cells, rotate in place, stop at the goal; the Navigator's zero-velocity states."""
+whose footprint meets lethal cells, rotate in place, stop at the goal; the Navigator's zero-velocity states."""
 import math
 
 import numpy as np
@@ -17,16 +17,18 @@ from ganav_core.planner import (
     SearchConfig,
     prepare_grid,
 )
-from ganav_core.planner.smoothing import blocked_at
 from ganav_core.robots import load_robot
 
 JACKAL = load_robot("jackal")
 HUSKY = load_robot("husky")
 
 
+EXACT = SearchConfig(footprint_padding=0.0)  # the footprint as it is: these tests check its geometry
+
+
 def open_pgrid(data=None, res=0.1, origin=(-5.0, -5.0)):
     data = np.zeros((100, 100), np.int8) if data is None else data
-    return prepare_grid(CostGrid(data, res, *origin), SearchConfig(), JACKAL)
+    return prepare_grid(CostGrid(data, res, *origin), EXACT, JACKAL)
 
 
 def straight_path(x0, y0, x1, y1, n=200):
@@ -91,50 +93,80 @@ def test_rotates_in_place_towards_a_path_behind_with_hysteresis():
     assert cmd.status == ControllerStatus.DRIVING
 
 
-def test_rejects_rollouts_through_inflated_cells():
+def test_rejects_rollouts_whose_footprint_meets_a_lethal_cell():
     data = np.zeros((100, 100), np.int8)
-    data[:, 62] = 100  # a wall 1.25 m ahead of the robot, across the whole window
+    data[:, 62] = 100  # a wall from x = 1.2 to 1.3 m, across the whole window
     pgrid = open_pgrid(data)
     ctrl = DwaController(ControllerConfig(cruise_speed=0.65, horizon=1.5), JACKAL)
     path = straight_path(0, 0, 4, 0)  # a path through the wall (from a stale plan)
     x = 0.0
     cmd = None
-    for _ in range(60):  # drive on this wall-blind path with the costmap's rejections
+    for _ in range(60):  # drive on this wall-blind path with the footprint check's rejections
         cmd = ctrl.command(pgrid, (x, 0.0, 0.0), (cmd.v if cmd else 0.0, 0.0), path, (4.0, 0.0))
         x += cmd.v * 0.1
-        assert not blocked_at(pgrid, np.asarray([[x, 0.0]]))[0]
-    assert cmd.v < 0.05
-    # Facing the wall at the inflation edge, only rollouts that do not move closer survive.
-    edge = -5.0 + 62.5 * 0.1 - pgrid.radius - 0.06
-    cmd = ctrl.command(pgrid, (edge, 0.0, 0.0), (0.0, 0.0), path, (4.0, 0.0))
-    assert cmd.status in (ControllerStatus.DRIVING, ControllerStatus.BLOCKED) and cmd.v < 0.2
-    # Boxed in (inside inflated cells): turning on the spot is all that gets no closer.
+        assert x + JACKAL.footprint_half_x < 1.2  # the bumper never reaches the wall's cells
+    # It stops within a quarter metre: the slowest moving sample's 1.5 s rollout must clear the wall too.
+    assert cmd.v < 0.05 and x + JACKAL.footprint_half_x > 1.2 - 0.25
+    # Boxed in, the footprint already on lethal cells: nothing gets it out without closing in.
     boxed = np.full((100, 100), 100, np.int8)
     boxed[48:53, 48:53] = 0
     cmd = ctrl.command(open_pgrid(boxed), (0.05, 0.05, 0.0), (0.0, 0.0), path, (4.0, 0.0))
     assert cmd.v == 0.0
     # A Husky at speed with a short window cannot stop before the wall: no rollout is safe.
     husky = DwaController(ControllerConfig(cruise_speed=0.5, dt=0.1), HUSKY)
-    husky_grid = prepare_grid(CostGrid(data, 0.1, -5.0, -5.0), SearchConfig(), HUSKY)
-    near = -5.0 + 62.5 * 0.1 - husky_grid.radius - 0.3
+    husky_grid = prepare_grid(CostGrid(data, 0.1, -5.0, -5.0), EXACT, HUSKY)
+    near = 1.2 - HUSKY.footprint_half_x - 0.05  # 5 cm from the wall; stopping from 0.5 m/s takes 12.5 cm
     cmd = husky.command(husky_grid, (near, 0.0, 0.0), (0.5, 0.0), path, (4.0, 0.0))
     assert cmd.status == ControllerStatus.BLOCKED and (cmd.v, cmd.w) == (0.0, 0.0) and cmd.valid_samples == 0
 
 
-def test_a_robot_in_inflated_cells_may_back_off_but_not_approach():
+def test_a_rollout_that_would_clip_a_corner_is_rejected():
+    # A post one cell wide beside a straight path: the centre line clears it by 0.25 m, less than
+    # the Jackal's half width plus the post's half cell, so driving straight past it clips it.
     data = np.zeros((100, 100), np.int8)
-    data[:, 55] = 100  # wall at x = 0.55; the robot at 0.25 m from it
+    data[52, 60] = 100  # the cell x 1.0 .. 1.1, y 0.2 .. 0.3
     pgrid = open_pgrid(data)
     ctrl = DwaController(ControllerConfig(), JACKAL)
-    path = straight_path(0.25, 0.0, 0.25, -4.0)  # escape along the wall (-y): turn right first
-    x0 = 0.30
-    assert blocked_at(pgrid, np.asarray([[x0, 0.0]]))[0]
-    vs, ws = ctrl.window(0.0, 0.0, None)
-    roll = ctrl.rollout(x0, 0.0, -math.pi / 2 + 0.5, 0.0, 0.0, vs, ws)
-    cmd = ctrl.command(pgrid, (x0, 0.0, -math.pi / 2 + 0.5), (0.0, 0.0), path, (0.25, -4.0))
+    vs, ws = np.asarray([0.5]), np.asarray([0.0])
+    straight = ctrl.rollout(0.0, 0.0, 0.0, 0.5, 0.0, vs, ws, ctrl.fine_steps(pgrid))
+    hits = pgrid.collides(straight.x, straight.y, straight.yaw)
+    # The oracle: the footprint's left edge y = 0.2159 lies inside the post's rows (0.2 .. 0.3) while
+    # its front is past x = 1.0 and its back before 1.1. The check may flag up to 6 cm early, never late.
+    x = straight.x[0]
+
+    def overlaps(margin):
+        return (x + JACKAL.footprint_half_x >= 1.0 - margin) & (x - JACKAL.footprint_half_x <= 1.1 + margin)
+
+    assert overlaps(0.0).any() and np.all(hits[0][overlaps(0.0)]) and not np.any(hits[0][~overlaps(0.06)])
+    cmd = ctrl.command(pgrid, (0.0, 0.0, 0.0), (0.5, 0.0), straight_path(0, 0, 4, 0), (4.0, 0.0))
     assert cmd.status == ControllerStatus.DRIVING and cmd.valid_samples < cmd.samples
+    best = ctrl.rollout(0.0, 0.0, 0.0, 0.5, 0.0, np.asarray([cmd.v]), np.asarray([cmd.w]), ctrl.fine_steps(pgrid))
+    assert not pgrid.collides(best.x, best.y, best.yaw).any()
+    # Shifted 0.06 m to the right, the same straight run clears the post...
+    right = ctrl.rollout(0.0, -0.06, 0.0, 0.5, 0.0, vs, ws, ctrl.fine_steps(pgrid))
+    assert not pgrid.collides(right.x, right.y, right.yaw).any()
+    # ...unless the footprint is padded by 0.1 m (Nav2's footprint_padding): then it needs 0.1 m more.
+    padded = prepare_grid(pgrid.grid, SearchConfig(footprint_padding=0.1), JACKAL)
+    assert padded.collides(right.x, right.y, right.yaw).any()
+    far_right = ctrl.rollout(0.0, -0.23, 0.0, 0.5, 0.0, vs, ws, ctrl.fine_steps(pgrid))
+    assert not padded.collides(far_right.x, far_right.y, far_right.yaw).any()
+
+
+def test_a_footprint_already_on_lethal_cells_may_back_off_but_not_approach():
+    data = np.zeros((100, 100), np.int8)
+    data[:, 55] = 100  # wall from x = 0.5 to 0.6; the robot's front (x0 + 0.254) is on it
+    pgrid = open_pgrid(data)
+    ctrl = DwaController(ControllerConfig(), JACKAL)
+    path = straight_path(0.1, 0.0, 0.1, -4.0)  # escape along the wall (-y)
+    x0 = 0.30
+    assert pgrid.cells_under(x0, 0.0, 0.0).any()
+    cmd = ctrl.command(pgrid, (x0, 0.0, -math.pi / 2 + 0.5), (0.0, 0.0), path, (0.1, -4.0))
+    assert cmd.status in (ControllerStatus.DRIVING, ControllerStatus.ROTATING)
+    vs, ws = ctrl.window(0.0, 0.0, None)
+    roll = ctrl.rollout(x0, 0.0, -math.pi / 2 + 0.5, 0.0, 0.0, vs, ws, ctrl.fine_steps(pgrid))
     best = int(np.argmin(np.hypot(vs - cmd.v, ws - cmd.w)))
-    assert roll.x[best].max() <= x0 + 1e-3  # never closer to the wall
+    if cmd.status == ControllerStatus.DRIVING:
+        assert roll.x[best].max() <= x0 + 1e-3  # never closer to the wall
 
 
 def navigator(timeout=0.5):

@@ -1,6 +1,7 @@
 """Path search: the optimum against scipy's Dijkstra, inflation against brute force, goal handling,
 smoothing that never cuts through blocked cells."""
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -23,6 +24,7 @@ from ganav_core.planner.smoothing import blocked_at, resample
 from ganav_core.robots import load_robot
 
 JACKAL = load_robot("jackal")
+HUSKY = load_robot("husky")
 STEPS = ((0, 1), (1, 0), (1, 1), (1, -1))  # each undirected 8-neighbour edge once
 
 
@@ -72,7 +74,7 @@ def test_path_cost_equals_scipy_dijkstra_optimum(seed):
     rows, cols = int(rng.integers(25, 70)), int(rng.integers(25, 70))
     grid = random_grid(rng, rows, cols, res=float(rng.choice([0.05, 0.1, 0.2])))
     config = SearchConfig(cost_weight=float(rng.uniform(0.5, 10.0)), unknown_cost=int(rng.integers(0, 90)),
-                          inflation_radius=float(rng.uniform(0.0, 0.3)))
+                          inflation_margin=float(rng.uniform(0.0, 0.2)), footprint_check_passes=0)
     pgrid = prepare_grid(grid, config, JACKAL)
     free = np.argwhere(~pgrid.blocked)
     checked = 0
@@ -97,38 +99,59 @@ def test_path_cost_equals_scipy_dijkstra_optimum(seed):
     assert checked >= 1
 
 
-def test_inflation_matches_brute_force_distances_and_ramp():
+def test_inflation_matches_brute_force_distances_and_nav2_ramp():
     rng = np.random.default_rng(5)
     data = np.zeros((40, 50), np.int8)
     data[rng.random(data.shape) < 0.01] = 100
     data[10, 10:30] = 100
     data[30, 5] = -1
     grid = CostGrid(data, 0.1, 0.0, 0.0)
-    config = SearchConfig(inflation_margin=0.05, ramp_distance=0.5, ramp_cost=40, unknown_cost=30)
+    config = SearchConfig(inflation_margin=0.05, inflation_radius=0.9, cost_scaling_factor=4.0, inscribed_cost=90,
+                          unknown_cost=30, footprint_padding=0.1)
     pgrid = prepare_grid(grid, config, JACKAL)
-    radius = JACKAL.circumscribed_radius + 0.05
+    radius = min(JACKAL.footprint_half_x, JACKAL.footprint_half_y) + 0.1 + 0.05  # padded inscribed radius + margin
     assert pgrid.radius == pytest.approx(radius)
     lethal = np.argwhere(data == 100)
     cells = np.argwhere(np.ones(data.shape, bool))
     dist = np.sqrt(((cells[:, None, :] - lethal[None, :, :]) ** 2).sum(-1)).min(1).reshape(data.shape) * 0.1
     assert np.array_equal(pgrid.blocked, dist <= radius + 1e-9)
     assert np.allclose(pgrid.clearance, dist, atol=1e-4)
-    ramp = 40 * np.clip(1 - (dist - radius) / 0.5, 0, 1)
+    # Nav2's inflation layer: cost = inscribed * exp(-factor * (d - inscribed radius)) out to the radius.
+    ramp = np.where(dist <= 0.9, 90 * np.exp(-4.0 * (dist - radius)), 0.0)
     base = np.where(data == -1, 30, data).astype(float)
-    free = ~pgrid.blocked
-    assert np.allclose(pgrid.cost[free], np.maximum(base, ramp)[free], atol=1e-3)
+    free = ~pgrid.blocked & (np.abs(dist - 0.9) > 1e-4)  # off the ramp's outer edge (float32 distances)
+    assert np.allclose(pgrid.cost[free], np.maximum(base, ramp)[free], atol=1e-2)
     assert np.isinf(pgrid.traversal[pgrid.blocked]).all()
     assert np.allclose(pgrid.traversal[free], 1 + config.cost_weight * pgrid.cost[free] / 100)
+
+
+def test_a_gap_wider_than_the_footprint_but_narrower_than_its_circle_stays_open():
+    # A 0.7 m thick wall with a 0.65 m gap: wider than the Jackal (0.43 m) but narrower than its
+    # circumscribed circle (0.67 m): the search passes it (at a price), as Nav2's inflation allows,
+    # and the footprint fits along it; the Husky (0.9 m wide) does not.
+    data = np.zeros((120, 120), np.int8)  # 5 cm cells
+    data[:, 40:54] = 100
+    data[56:69, 40:54] = 0  # rows 56-68: y 2.8 .. 3.45
+    grid = CostGrid(data, 0.05, 0.0, 0.0)
+    exact = SearchConfig(footprint_padding=0.0)  # the footprint as it is
+    pgrid = prepare_grid(grid, exact, JACKAL)
+    plan = plan_path(pgrid, (1.0, 3.125), (5.0, 3.125), exact)
+    assert plan.ok and plan.final
+    inside = (plan.path[:, 0] > 2.0) & (plan.path[:, 0] < 2.7)
+    assert inside.any() and np.all(np.abs(plan.path[inside, 1] - 3.125) < 0.03)
+    assert not pgrid.collides(plan.path[inside, 0], plan.path[inside, 1], np.zeros(inside.sum())).any()
+    husky = plan_path(prepare_grid(grid, exact, HUSKY), (1.0, 3.125), (5.0, 3.125), exact)
+    # Walled off inside the window: at most a boundary target on the robot's own side.
+    assert not husky.ok or (not husky.final and np.all(husky.path[:, 0] < 2.0))
 
 
 def test_lethal_threshold_and_unknown_cost():
     data = np.array([[0, 79, 80, -1, 0, 0, 0, 0]], np.int8).repeat(3, 0)
     grid = CostGrid(data, 0.1, 0.0, 0.0)
-    terp = prepare_grid(grid, SearchConfig(lethal_cost=80, inflation_radius=0.0, inflation_margin=0.0,
-                                           ramp_cost=0, unknown_cost=50), JACKAL)
+    terp = prepare_grid(grid, SearchConfig(lethal_cost=80, inscribed_cost=0, unknown_cost=50), JACKAL)
     assert terp.lethal[0].tolist() == [False, False, True, False, False, False, False, False]
     assert terp.cost[0, 3] == 50
-    unknown_lethal = prepare_grid(grid, SearchConfig(unknown_cost=100, inflation_radius=0.0, inflation_margin=0.0),
+    unknown_lethal = prepare_grid(grid, SearchConfig(unknown_cost=100, inscribed_cost=0),
                                   JACKAL)
     assert unknown_lethal.lethal[0, 3] and not unknown_lethal.lethal[0, 2]
 
@@ -179,7 +202,7 @@ def test_goal_in_a_lethal_cell_snaps_to_the_nearest_free_cell_within_the_toleran
     data = np.zeros((100, 100), np.int8)
     data[45:56, 45:65] = 100  # a rock; the goal sits in it, nearer its west edge
     grid = CostGrid(data, 0.1, -5.0, -5.0)
-    config = SearchConfig(goal_snap_radius=1.5)
+    config = SearchConfig(goal_snap_radius=1.5, footprint_check_passes=0)  # the snap alone
     pgrid = prepare_grid(grid, config, JACKAL)
     goal_cell = (50, 48)
     goal = tuple(float(v) for v in grid.cell_to_world(*goal_cell))
@@ -190,9 +213,9 @@ def test_goal_in_a_lethal_cell_snaps_to_the_nearest_free_cell_within_the_toleran
     free = np.argwhere(~pgrid.blocked)
     nearest = np.sqrt(((free - goal_cell) ** 2).sum(1)).min()
     assert math.hypot(int(row) - goal_cell[0], int(col) - goal_cell[1]) == pytest.approx(nearest)
-    assert (int(row), int(col)) == (50, 41)  # west edge 45, minus the 0.38 m inflation
+    assert (int(row), int(col)) == (50, 41)  # west edge 45, minus the 0.366 m blocking radius
     assert np.allclose(plan.path[-1], plan.target)
-    too_far = plan_path(pgrid, (-4.0, 0.05), goal, SearchConfig(goal_snap_radius=0.3))
+    too_far = plan_path(pgrid, (-4.0, 0.05), goal, SearchConfig(goal_snap_radius=0.3, footprint_check_passes=0))
     assert too_far.status == PlanStatus.GOAL_BLOCKED and not too_far.ok and len(too_far.path) == 0
 
 
@@ -279,3 +302,69 @@ def test_robot_files_carry_planner_sections_and_bad_keys_are_named():
         load_config(PlannerConfig, {"search": {"cost_weight": -1.0}}, where="planner")
     with pytest.raises(ConfigError, match=r"planner\.controller\.cruise: unknown key"):
         load_config(PlannerConfig, {"controller": {"cruise": 1.0}}, where="planner")
+
+
+def test_a_path_the_footprint_does_not_fit_is_searched_again_round_the_misfit():
+    # Two ways through a wall: a corridor 0.45 m wide (its centre line clears the inscribed radius,
+    # 0.216 m, but the 0.432 m wide Jackal would scrape it) straight ahead, and a 1.2 m gap 2 m aside.
+    data = np.zeros((120, 120), np.int8)  # 5 cm cells, origin 0
+    data[:, 50:60] = 100  # wall x 2.5 .. 3.0
+    data[55:64, 50:60] = 0  # corridor y 2.75 .. 3.2 (0.45 m)
+    data[95:119, 50:60] = 0  # gap y 4.75 .. 5.95
+    grid = CostGrid(data, 0.05, 0.0, 0.0)
+    config = SearchConfig(inflation_margin=0.0, footprint_padding=0.0)
+    pgrid = prepare_grid(grid, config, JACKAL)
+    start, goal = (1.0, 2.975), (4.5, 2.975)
+    through = plan_path(pgrid, start, goal, replace(config, footprint_check_passes=0))
+    assert through.ok and np.all(np.abs(through.path[:, 1] - 2.975) < 0.05)  # the search alone squeezes through
+    in_wall = (through.path[:, 0] > 2.5) & (through.path[:, 0] < 3.0)
+    heading = np.zeros(in_wall.sum())
+    assert pgrid.collides(through.path[in_wall, 0], through.path[in_wall, 1], heading).any()
+    around = plan_path(pgrid, start, goal, config)
+    assert around.ok and around.path[:, 1].max() > 4.75  # through the wide gap
+    ahead = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(around.path, axis=0).T))]) <= 5.0
+    headings = np.arctan2(*np.gradient(around.path, axis=0)[:, ::-1].T)
+    assert not pgrid.collides(around.path[ahead, 0], around.path[ahead, 1], headings[ahead]).any()
+
+
+def _walkway_grid(radius: float, half_width: float = 1.0, depth: float = 0.0) -> CostGrid:
+    """Grass (rough, cost 20) with a smooth (cost 0) walkway: a half circle of `radius` round (0, 0)
+    from (-radius, 0) to (radius, 0) on the y > 0 side, its ends stretched `depth` m down to y = -depth."""
+    res, size = 0.1, 2 * radius + 8.0
+    n = int(round(size / res))
+    origin = (-size / 2, -size / 2)
+    cx = origin[0] + (np.arange(n) + 0.5) * res
+    cy = origin[1] + (np.arange(n) + 0.5) * res
+    x, y = np.meshgrid(cx, cy)
+    ring = (np.abs(np.hypot(x, y) - radius) <= half_width) & (y >= 0)
+    legs = (np.abs(np.abs(x) - radius) <= half_width) & (y < 0) & (y >= -depth)
+    data = np.where(ring | legs, 0, 20).astype(np.int8)
+    return CostGrid(data, res, *origin)
+
+
+def _share_on(grid: CostGrid, path: np.ndarray, cost: int) -> float:
+    """Share of the path's length whose points lie on cells of that cost."""
+    row, col = grid.world_to_cell(path[:, 0], path[:, 1])
+    on = grid.data[row, col] == cost
+    step = np.hypot(*np.diff(path, axis=0).T)
+    return float((step * on[1:]).sum() / step.sum())
+
+
+def test_the_path_keeps_to_a_curved_walkway_that_leads_to_the_goal():
+    # A half circle of radius 8 m: 25.1 m on the walkway against 16 m straight over grass, which
+    # costs twice as much per metre (cost_weight 5, rough 20): the walkway is cheaper.
+    grid = _walkway_grid(8.0)
+    config = load_planner_config("jackal").search
+    plan = plan_path(prepare_grid(grid, config, JACKAL), (-8.0, -0.5), (8.0, -0.5), config)
+    assert plan.ok and plan.final
+    assert _share_on(grid, plan.path, 0) >= 0.9
+    assert plan.length == pytest.approx(math.pi * 8.0 + 1.0, rel=0.1)
+
+
+def test_a_walkway_that_leads_far_out_of_the_way_is_cut_across():
+    # The same walkway reached over 8 m legs from y = -8: 41 m on it against 16 m of grass.
+    grid = _walkway_grid(8.0, depth=8.0)
+    config = load_planner_config("jackal").search
+    plan = plan_path(prepare_grid(grid, config, JACKAL), (-8.0, -7.5), (8.0, -7.5), config)
+    assert plan.ok and plan.length < 20.0
+    assert _share_on(grid, plan.path, 20) >= 0.8

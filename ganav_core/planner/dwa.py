@@ -2,11 +2,15 @@
 
 Each call samples (v, w) on a grid over the velocities reachable within `dt` under the robot's
 accelerations, rolls every sample out over the horizon at once (numpy, the velocity ramping to the
-sample under the acceleration limits), rejects rollouts through lethal or inflated cells, and
-scores the rest: progress along the path, distance from it and heading against it at the end,
-mean cost under the rollout, clearance and speed. The robot rotates in place while the heading
-error to the lookahead point is large, and stops inside the goal tolerance. Commands move the
-current velocity by at most acceleration x control_period.
+sample under the acceleration limits), rejects every rollout whose oriented footprint meets a
+lethal cell at any pose (checked densely enough that no cell fits between two checked poses,
+footprint.py), and scores the rest: progress along the path, distance from it and heading against
+it at the end, mean cost under the rollout, clearance and speed. The robot rotates in place while
+the heading error to the lookahead point is large and the turn is clear, and stops inside the goal
+tolerance. Commands move the current velocity by at most acceleration x control_period.
+
+Lethal cells the footprint already overlaps (noise under the robot, or a robot pressed against
+something) are left out of the check, and a rollout may not bring the robot closer to them.
 """
 from __future__ import annotations
 
@@ -19,6 +23,7 @@ from ..geometry import arc_lengths
 from ..robots import RobotProfile
 from .config import ControllerConfig
 from .costs import PlanningGrid
+from .footprint import substeps
 from .states import ControllerStatus
 
 
@@ -49,7 +54,8 @@ class Rollouts:
 
 def _ramp(current: float, target: np.ndarray, rate: float, t: np.ndarray) -> np.ndarray:
     """(S, T) velocity at times t ramping from `current` towards each target at most `rate` per second."""
-    return current + np.clip(target[:, None] - current, -rate * t[None, :], rate * t[None, :])
+    step = rate * t[None, :]
+    return current + np.maximum(np.minimum(target[:, None] - current, step), -step)
 
 
 class DwaController:
@@ -65,6 +71,8 @@ class DwaController:
         self.step = config.horizon / steps
         self.times = np.arange(1, steps + 1) * self.step  # end of each rollout step
         self.rotating = False
+        self._fine: dict[float, int] = {}  # resolution -> checked poses per rollout step
+        self._mid: dict[int, np.ndarray] = {}  # poses per step -> mid times of the rollout's steps
 
     def reset(self) -> None:
         self.rotating = False
@@ -89,17 +97,64 @@ class DwaController:
         vv, ww = np.meshgrid(vs, ws, indexing="ij")
         return vv.ravel(), ww.ravel()
 
-    def rollout(self, x: float, y: float, yaw: float, v: float, w: float, vs: np.ndarray, ws: np.ndarray) -> Rollouts:
-        """Integrate every sample at once (midpoint rule, velocities ramping under the accelerations)."""
-        mid = self.times - 0.5 * self.step
-        v_t = _ramp(v, vs, self.a_v, mid)
-        w_t = _ramp(w, ws, self.a_w, mid)
-        dyaw = w_t * self.step
-        yaw_t = yaw + np.cumsum(dyaw, axis=1)
+    def rollout(self, x: float, y: float, yaw: float, v: float, w: float, vs: np.ndarray, ws: np.ndarray,
+                fine: int = 1) -> Rollouts:
+        """Integrate every sample at once (midpoint rule, velocities ramping under the accelerations),
+        `fine` poses per rollout step (every fine-th is a rollout step's end)."""
+        step = self.step / fine
+        if fine not in self._mid:
+            self._mid[fine] = (np.arange(1, len(self.times) * fine + 1) - 0.5) * step
+        mid = self._mid[fine]
+        dyaw = _ramp(w, ws, self.a_w, mid)
+        dyaw *= step
+        yaw_t = np.cumsum(dyaw, axis=1)
+        yaw_t += yaw
         heading = yaw_t - 0.5 * dyaw
-        x_t = x + np.cumsum(v_t * self.step * np.cos(heading), axis=1)
-        y_t = y + np.cumsum(v_t * self.step * np.sin(heading), axis=1)
+        ds = _ramp(v, vs, self.a_v, mid)
+        ds *= step
+        x_t = np.cumsum(ds * np.cos(heading), axis=1)
+        x_t += x
+        y_t = np.cumsum(ds * np.sin(heading), axis=1)
+        y_t += y
         return Rollouts(vs, ws, x_t, y_t, yaw_t)
+
+    def fine_steps(self, pgrid: PlanningGrid) -> int:
+        res = pgrid.resolution
+        if res not in self._fine:
+            self._fine[res] = substeps(self.v_max, self.w_max, self.step, pgrid.footprint.circumscribed, res)
+        return self._fine[res]
+
+    def _collides(self, pgrid: PlanningGrid, roll: Rollouts, pose, lethal: np.ndarray | None) -> np.ndarray:
+        """(S,) whether each rollout's footprint meets a lethal cell between its poses. Only rollouts
+        that pass near a lethal cell are looked at closely: their poses are interpolated (a chord of
+        each 0.1 s arc, within a millimetre of it) so no footprint point moves more than half a cell
+        between two checked poses. With `lethal` (cells under the footprint left out) a rollout may
+        also not come closer to those cells."""
+        fine = self.fine_steps(pgrid)
+        row, col, _ = pgrid.lookup(roll.x, roll.y)
+        reach = pgrid.footprint.circumscribed + math.sqrt(2.0) * pgrid.resolution + 0.5 * pgrid.resolution * fine
+        near = (pgrid.clearance[row, col] <= reach).any(axis=1)
+        hit = np.zeros(len(roll.v), bool)
+        if not near.any():
+            return hit
+        x0, y0, yaw0 = pose
+        xs, ys, yaws = roll.x[near], roll.y[near], roll.yaw[near]
+        alpha = (np.arange(1, fine + 1) / fine)[None, None, :]
+
+        def dense(a: np.ndarray, start: float) -> np.ndarray:
+            prev = np.concatenate([np.full((len(a), 1), start), a[:, :-1]], axis=1)
+            return (prev[..., None] + (a - prev)[..., None] * alpha).reshape(len(a), -1)
+
+        dx, dy, dyaw = dense(xs, x0), dense(ys, y0), dense(yaws, yaw0)
+        hits = pgrid.collides(dx, dy, dyaw, lethal).any(axis=1)
+        if lethal is not None:  # do not close in on the cells already under the footprint
+            ur, uc = np.nonzero(pgrid.lethal & ~lethal)
+            ux, uy = pgrid.grid.cell_to_world(ur, uc)
+            now = float(np.min(np.hypot(ux - x0, uy - y0)))
+            gap = np.min(np.hypot(dx[..., None] - ux, dy[..., None] - uy), axis=2)
+            hits |= ~(gap >= now - 1e-3).all(axis=1)
+        hit[near] = hits
+        return hit
 
     def _limited(self, v: float, w: float, v_target: float, w_target: float) -> tuple[float, float]:
         period = self.config.control_period
@@ -131,23 +186,29 @@ class DwaController:
             self.rotating = False
         elif not self.rotating and abs(heading_error) > threshold:
             self.rotating = True
+        lethal = pgrid.lethal_except_under((x, y, yaw))
         if self.rotating:
-            v_cmd, w_cmd = self._limited(v, w, 0.0, float(np.clip(1.5 * heading_error, -self.w_max, self.w_max)))
-            return Command(v_cmd, w_cmd, ControllerStatus.ROTATING, heading_error=heading_error)
+            turn = float(np.clip(1.5 * heading_error, -self.w_max, self.w_max))
+            # The turn the robot is about to make, over the horizon or until aligned.
+            angle = math.copysign(min(abs(heading_error), self.w_max * cfg.horizon), heading_error)
+            if pgrid.spin_collides((x, y, yaw), angle, lethal):
+                other = -math.copysign(min(2.0 * math.pi - abs(heading_error), self.w_max * cfg.horizon),
+                                       heading_error)
+                turn = None if pgrid.spin_collides((x, y, yaw), other, lethal) else math.copysign(self.w_max, other)
+            if turn is not None:
+                v_cmd, w_cmd = self._limited(v, w, 0.0, turn)
+                return Command(v_cmd, w_cmd, ControllerStatus.ROTATING, heading_error=heading_error)
+            # Neither turn is clear: arcs may still be.
 
         vs, ws = self.window(v, w, goal_distance if goal_is_final else None)
         roll = self.rollout(x, y, yaw, v, w, vs, ws)
-        row, col, inside = pgrid.lookup(roll.x, roll.y)
-        blocked = pgrid.blocked[row, col] & inside
-        r0, c0, in0 = pgrid.lookup(x, y)
-        if in0 and pgrid.blocked[r0, c0]:
-            # Already inside inflated cells: allow moves that get no closer to the lethal cells.
-            clearance = pgrid.clearance[row, col]
-            blocked = inside & (pgrid.lethal[row, col] | (blocked & (clearance < pgrid.clearance[r0, c0] - 1e-3)))
-        valid = ~blocked.any(axis=1)
+        valid = ~self._collides(pgrid, roll, (x, y, yaw), lethal)
         n_valid = int(valid.sum())
-        if n_valid == 0:
-            return Command(0.0, 0.0, ControllerStatus.BLOCKED, 0, len(vs), heading_error)
+        # Standing still is always safe; when nothing else is, the robot is blocked.
+        moving = (np.abs(vs) > 1e-3) | (np.abs(ws) > 1e-3)
+        if not (valid & moving).any():
+            return Command(0.0, 0.0, ControllerStatus.BLOCKED, n_valid, len(vs), heading_error)
+        row, col, inside = pgrid.lookup(roll.x, roll.y)
 
         cost = np.where(inside, pgrid.cost[row, col], pgrid.outside_cost).mean(axis=1) / 100.0
         clear = np.where(inside, pgrid.clearance[row, col], cfg.clearance_cap).min(axis=1)

@@ -12,11 +12,16 @@ cut off from the robot inside it, when its side reaches the window's edge (it ma
 a goal walled off within the window is no path. A goal in a blocked cell
 becomes the nearest free reachable cell within a tolerance; a robot inside inflated cells starts
 from the nearest free cell. No path is a result (`Plan.status`), not an exception.
+
+`plan_path` then checks the first `footprint_check_distance` metres of the smoothed path with the
+robot's oriented footprint, heading along the path: where the footprint meets a lethal cell (a gap
+the centre line clears but the robot does not fit through at that heading) the spot is blocked for
+the search and the search runs again, at most `footprint_check_passes` more times.
 """
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -24,7 +29,7 @@ from skimage.graph import MCP_Geometric
 
 from ..geometry import path_length
 from .config import SearchConfig
-from .costs import PlanningGrid
+from .costs import PlanningGrid, disk_kernel
 from .smoothing import smooth_path
 from .states import PlanStatus
 
@@ -129,7 +134,68 @@ def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray
 
 
 def plan_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) -> Plan:
-    """The least-cost path from the robot's position to the goal (both world x, y in the grid frame)."""
+    """The least-cost path from the robot's position to the goal (both world x, y in the grid frame),
+    re-searched round spots where the footprint does not fit along it."""
+    plan = search_path(pgrid, start_xy, goal_xy, config)
+    for _ in range(config.footprint_check_passes):
+        if not plan.ok or config.footprint_check_distance <= 0:
+            break
+        spot = first_misfit(pgrid, plan.path, config.footprint_check_distance)
+        if spot is None:
+            break
+        pgrid = keep_off(pgrid, spot)
+        retry = search_path(pgrid, start_xy, goal_xy, config)
+        if not retry.ok:
+            break  # keep the path that may not fit over none: the controller's check still holds
+        plan = retry
+    return plan
+
+
+def path_headings(path: np.ndarray) -> np.ndarray:
+    """(N,) heading of the path's tangent at each point (central differences)."""
+    d = np.gradient(path, axis=0) if len(path) > 1 else np.zeros_like(path)
+    return np.arctan2(d[:, 1], d[:, 0])
+
+
+def first_misfit(pgrid: PlanningGrid, path: np.ndarray, distance: float) -> tuple[float, float] | None:
+    """The first point of the path's first `distance` metres (beyond the robot's own footprint)
+    where the footprint, heading along the path, meets a lethal cell; None when it fits throughout."""
+    if len(path) < 3:
+        return None
+    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    check = (along > pgrid.footprint.circumscribed) & (along <= distance)
+    if not check.any():
+        return None
+    index = np.flatnonzero(check)
+    hits = pgrid.collides(path[index, 0], path[index, 1], path_headings(path)[index])
+    if not hits.any():
+        return None
+    x, y = path[index[np.argmax(hits)]]
+    return float(x), float(y)
+
+
+def keep_off(pgrid: PlanningGrid, spot: tuple[float, float]) -> PlanningGrid:
+    """A copy of the planning grid with the cells round `spot` (within the circumscribed less the
+    inscribed radius, at least a cell) blocked for the search; its lethal cells are unchanged."""
+    res = pgrid.resolution
+    radius = max(pgrid.footprint.circumscribed - min(pgrid.half_x, pgrid.half_y), res)
+    row, col = pgrid.grid.world_to_cell(*spot)
+    disc = np.zeros(pgrid.shape, np.uint8)
+    kernel = disk_kernel(radius / res)
+    k = kernel.shape[0] // 2
+    r0, c0 = int(row) - k, int(col) - k
+    rows, cols = pgrid.shape
+    rs, re, cs, ce = max(r0, 0), min(r0 + 2 * k + 1, rows), max(c0, 0), min(c0 + 2 * k + 1, cols)
+    if rs < re and cs < ce:
+        disc[rs:re, cs:ce] = kernel[rs - r0:re - r0, cs - c0:ce - c0]
+    blocked = pgrid.blocked | disc.astype(bool)
+    traversal = pgrid.traversal.copy()
+    traversal[blocked] = np.inf
+    return replace(pgrid, blocked=blocked, traversal=traversal)
+
+
+def search_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) -> Plan:
+    """The least-cost path from the robot's position to the goal, without the footprint check."""
     grid = pgrid.grid
     res = grid.resolution
     free = ~pgrid.blocked
