@@ -13,6 +13,7 @@ come from TF once at start (ganav_ros.tf_lookup).
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -22,6 +23,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import CameraInfo, Image, PointCloud2
+from std_msgs.msg import Float32
 
 from ganav_core.costmap import (
     CLOCK,
@@ -72,6 +74,7 @@ class CostmapNode(Node):
         self.dirty = False
         self.non_finite_points = 0
         self.jumps = 0
+        self.clears = 0
         self._bad_reported = 0
         sensor_qos = QoSProfile(depth=cfg.queue_depth, reliability=ReliabilityPolicy.BEST_EFFORT,
                                 history=HistoryPolicy.KEEP_LAST)
@@ -83,6 +86,8 @@ class CostmapNode(Node):
             "odom": self.create_subscription(Odometry, cfg.odom_topic, self._on_odom, QoSProfile(
                 depth=50, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)).topic_name,
         }
+        self._topics["clear"] = self.create_subscription(Float32, cfg.clear_topic, self._on_clear,
+                                                         QoSProfile(depth=5)).topic_name
         if cfg.camera_info_topic:
             self._topics["camera_info"] = self.create_subscription(
                 CameraInfo, cfg.camera_info_topic, self._on_camera_info, sensor_qos).topic_name
@@ -142,6 +147,16 @@ class CostmapNode(Node):
             self.costmap.reset(int(round(state.pose.stamp * 1e9)))
             self.dirty = True
         self._act(decisions)
+
+    def _on_clear(self, msg) -> None:
+        radius = float(msg.data)
+        if not math.isfinite(radius) or radius < 0.0:
+            self._bad("clear.radius", f"clear radius {radius!r} is not a distance in metres (0 or more)")
+            return
+        cleared = self.costmap.clear_outside(radius)
+        self.clears += 1
+        self.dirty = True
+        self.get_logger().info(f"cleared the costmap beyond {radius:g} m from the robot ({cleared} cells forgotten)")
 
     def _bad_frame(self, kind: str, frame_id: str) -> None:
         """Drop a message whose frame the profile does not name; report it once, naming the fix."""
@@ -284,6 +299,7 @@ class CostmapNode(Node):
                 snap[f"{kind}_age_s"] = now - done
         snap["non_finite_points"] = self.non_finite_points
         snap["odom_jumps"] = self.jumps
+        snap["clears"] = self.clears
         snap["map_stamp_s"] = self.costmap.stamp_ns * 1e-9
         bad = snap["bad_messages"]
         level, message = status_level(snap, self.cfg.stale_after, bad - self._bad_reported)

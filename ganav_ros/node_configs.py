@@ -47,6 +47,8 @@ class CostmapNodeConfig:
     points_topic: str = "lidar/points"
     odom_topic: str = "odom"
     costmap_topic: str = "ganav/costmap"
+    # std_msgs/Float32 r: forget everything further than r m from the robot (the planner's recovery)
+    clear_topic: str = "ganav/clear_costmap"
     publish_layers: bool = False  # also the semantic and elevation layers on the two topics below
     semantic_topic: str = "ganav/semantic_cost"
     elevation_topic: str = "ganav/elevation_cost"
@@ -75,6 +77,8 @@ class PlannerNodeConfig:
     odom_topic: str = "odom"
     goal_topic: str = "goal_pose"
     cancel_topic: str = "ganav/cancel"  # std_msgs/Empty: drop the goal, stop, go idle
+    # std_msgs/Float32 r: the recovery's "clear the costmap beyond r m from the robot", to costmap_node
+    clear_topic: str = "ganav/clear_costmap"
     path_topic: str = "ganav/path"
     cmd_vel_topic: str = "cmd_vel"
     # geometry_msgs/TwistStamped instead of Twist (Nav2's enable_stamped_cmd_vel); None: the robot profile's

@@ -27,7 +27,7 @@ from nav_msgs.msg import OccupancyGrid, Odometry, Path
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from std_msgs.msg import Empty
+from std_msgs.msg import Empty, Float32
 
 from ganav_core.monitor import DiagnosticLevel, StreamHealth
 from ganav_core.planner import Navigator, NavigatorState
@@ -54,7 +54,10 @@ __all__ = ["PLANNER_PREFIX", "PlannerNode", "PlannerNodeConfig", "effective_plan
 LEVELS = {NavigatorState.WAITING: DiagnosticLevel.OK, NavigatorState.GOAL_REACHED: DiagnosticLevel.OK,
           NavigatorState.CANCELLED: DiagnosticLevel.OK, NavigatorState.STALE_COSTMAP: DiagnosticLevel.STALE,
           NavigatorState.STALE_ODOMETRY: DiagnosticLevel.STALE, NavigatorState.NO_PATH: DiagnosticLevel.WARN,
-          NavigatorState.CONTROL_ERROR: DiagnosticLevel.ERROR}
+          NavigatorState.CONTROL_ERROR: DiagnosticLevel.ERROR, NavigatorState.RECOVERING: DiagnosticLevel.WARN,
+          NavigatorState.RECOVERY_FAILED: DiagnosticLevel.ERROR}
+# Switching between these is not worth a log line or an extra /diagnostics message.
+DRIVING = (NavigatorState.DRIVING, NavigatorState.ROTATING)
 GRAPH_CHECK_PERIOD = 1.0  # s of wall time between looks at who subscribes to cmd_vel
 
 
@@ -83,6 +86,7 @@ class PlannerNode(Node):
         self.inputs = StreamHealth()
         self.commands = StreamHealth()
         self._state, self._detail = NavigatorState.WAITING, "no goal"
+        self._recovery_logged = ""
         self._last_cmd = (0.0, 0.0)
         self._path_length = 0.0
         self._replans = 0
@@ -105,6 +109,7 @@ class PlannerNode(Node):
         self._cmd_pub = self.create_publisher(self._twist_type, cfg.cmd_vel_topic, QoSProfile(depth=5))
         self.command_topic = self._cmd_pub.topic_name  # resolved: namespace and remaps applied
         self._path_pub = self.create_publisher(Path, cfg.path_topic, latched)
+        self._clear_pub = self.create_publisher(Float32, cfg.clear_topic, QoSProfile(depth=5))
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self.create_timer(1.0 / cfg.control_rate, self._control)
         # Stale inputs stop the robot at once, not at the next control tick.
@@ -204,18 +209,23 @@ class PlannerNode(Node):
     def _control(self) -> None:
         try:
             cmd = self.nav.control(self._now())
-            v, w, state, detail = cmd.v, cmd.w, cmd.state, cmd.detail
+            v, w, state, detail, clear = cmd.v, cmd.w, cmd.state, cmd.detail, cmd.clear_radius
         except Exception as exc:  # stop, report, keep running
             self._bad("control", f"{type(exc).__name__}: {exc}")
-            v, w, state, detail = 0.0, 0.0, NavigatorState.CONTROL_ERROR, f"{type(exc).__name__}: {exc}"
+            v, w, state, detail, clear = 0.0, 0.0, NavigatorState.CONTROL_ERROR, f"{type(exc).__name__}: {exc}", 0.0
         if self.idle_commands.publish(state in IDLE, delivered=self._cmd_pub.get_subscription_count() > 0):
             self._publish_cmd(v, w)
-        changed = state != self._state and not (state in MOVING and self._state in MOVING)
+        if clear > 0:  # the recovery's "clear the costmap": costmap_node does it
+            self._clear_pub.publish(Float32(data=float(clear)))
+        changed = state != self._state and not (state in DRIVING and self._state in DRIVING)
+        behaviour = detail.split(":")[0] if state == NavigatorState.RECOVERING else ""  # "recovery 2/6"
+        new_behaviour = behaviour != self._recovery_logged
+        self._recovery_logged = behaviour
         self._state, self._detail = state, detail
-        if changed:
+        if changed or (behaviour and new_behaviour):  # one line per recovery behaviour, not per tick
             text = f"{state}: {detail}" if detail else str(state)
             # rclpy fixes a severity per call site: one call for each.
-            if state in MOVING or LEVELS.get(state, DiagnosticLevel.WARN) == DiagnosticLevel.OK:
+            if LEVELS.get(state, DiagnosticLevel.OK if state in MOVING else DiagnosticLevel.WARN) == DiagnosticLevel.OK:
                 self.get_logger().info(text)
             else:
                 self.get_logger().warning(text)

@@ -19,7 +19,9 @@
       neighbourhood: 1             # cells: plane-fit and step radius
       obstacle_radius: 0.4         # m: obstacles up to twice as wide are lethal over their footprint
       height_noise: 0.02           # m: height ranges within one cell up to this are LiDAR noise
-      decay_time: 10.0             # s; cells not seen for longer are dropped (0 keeps them)
+      decay_time: 30.0             # s; cells not seen for longer are dropped (0 keeps them)
+      # decay_keep_radius: 2.4     # m round the robot where cells never decay (unset: the LiDAR's blind
+      #                            # radius + the footprint's circumscribed radius; 0 turns it off)
       surface_fill_radius: 1.0     # m; elevation projection only
       occlusion_tolerance_px: 1.0  # elevation projection only
       # unseen_in_view_cost: 50    # cost for cells in view showing no ground group (unset: left as they are)
@@ -30,6 +32,7 @@
     points_topic: lidar/points
     odom_topic: odom
     costmap_topic: ganav/costmap
+    clear_topic: ganav/clear_costmap   # std_msgs/Float32 r: forget what lies beyond r m (planner recovery)
     publish_layers: false          # also /ganav/semantic_cost and /ganav/elevation_cost
     semantic_topic: ganav/semantic_cost
     elevation_topic: ganav/elevation_cost

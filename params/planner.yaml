@@ -11,6 +11,7 @@
     odom_topic: odom
     goal_topic: goal_pose
     cancel_topic: ganav/cancel     # std_msgs/Empty: drop the goal, stop, go idle
+    clear_topic: ganav/clear_costmap  # std_msgs/Float32: recovery asks costmap_node to clear beyond r m
     path_topic: ganav/path
     cmd_vel_topic: cmd_vel
     stamped_cmd_vel: ""            # "" = the robot profile's type (Clearpath Jazzy: TwistStamped); true/false override

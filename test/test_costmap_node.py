@@ -31,7 +31,7 @@ INPUTS = ["/ganav/groups_gt", "/camera/camera_info", "/lidar/points", "/odom"]
 WATER, CONCRETE, DIRT = 5, 22, 0  # RUGD class ids
 # One ROS domain per test (this file's range: 170-179), so tests never hear each other.
 DOMAINS = {"sample_bag": 170, "walkway": 171, "bad_input": 172, "bad_parameters": 173, "clock": 174,
-           "uncalibrated": 175, "frames": 176}
+           "uncalibrated": 175, "frames": 176, "clear": 177}
 
 
 def _replay_through_node(bag, tmp_path, monkeypatch, domain, layers=(), **params):
@@ -263,6 +263,51 @@ def test_bad_input_is_counted_never_crashes_and_a_jump_clears_the_map():
         assert grids[-1].info.origin.position.x > 10.0  # rebuilt round the new position
         assert proc.poll() is None
         assert int(values()["odom_jumps"]) == 1 and int(values()["non_finite_points"]) == 0
+
+
+def test_a_clear_request_forgets_what_lies_beyond_its_radius():
+    from diagnostic_msgs.msg import DiagnosticArray
+    from nav_msgs.msg import OccupancyGrid, Odometry
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from sensor_msgs.msg import PointCloud2
+    from std_msgs.msg import Float32
+
+    from ganav_ros.diagnostics import diagnostics_values
+
+    domain = DOMAINS["clear"]
+    params = {"camera_info_topic": "", "diagnostics_rate": 5.0, "publish_rate": 20.0}
+    with node_process("ganav_ros.costmap_node", params, domain) as proc, Peer(domain) as peer:
+        wait_for_line(proc, "ready:")
+        grids, diags = [], []
+        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        peer.node.create_subscription(OccupancyGrid, "/ganav/costmap", grids.append, latched)
+        peer.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 20)
+        odom = peer.node.create_publisher(Odometry, "/odom", 50)
+        cloud = peer.node.create_publisher(PointCloud2, "/lidar/points", 10)
+        clear = peer.node.create_publisher(Float32, "/ganav/clear_costmap", 5)
+        assert wait_for(lambda: min(p.get_subscription_count() for p in (odom, cloud, clear)) > 0, 10)
+        time.sleep(0.5)
+        for i in range(5):
+            odom.publish(_odom(100.0 + 0.02 * i, 0.0))
+            time.sleep(0.02)
+        cloud.publish(_cloud(100.05, np.vstack([_ground_ring(2.0), _ground_ring(6.0)])))
+
+        def known_ranges():
+            grid = occupancy_grid_to_cost_grid(grids[-1])
+            rows, cols = np.nonzero(grid.data >= 0)
+            x, y = grid.cell_to_world(rows, cols)
+            return np.hypot(x, y)
+
+        assert wait_for(lambda: grids and known_ranges().size and known_ranges().max() > 5.5, 10)
+        count = len(grids)
+        clear.publish(Float32(data=3.0))
+        assert wait_for(lambda: len(grids) > count and known_ranges().max() < 3.3, 5)
+        assert known_ranges().min() < 2.2  # the ring at 2 m stays
+        clear.publish(Float32(data=-1.0))
+        got = lambda: diagnostics_values(diags[-1]) if diags else {}  # noqa: E731
+        assert wait_for(lambda: int(got().get("bad.clear.radius", 0)) == 1 and int(got().get("clears", 0)) == 1, 5)
+        assert proc.poll() is None
 
 
 def test_bad_parameters_stop_the_node_with_one_line():

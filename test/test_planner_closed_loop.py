@@ -108,5 +108,7 @@ def test_a_goal_walled_off_by_water_stops_the_robot_outside_the_water():
     walled = dataclasses.replace(world, class_map=classes)
     sim, states, _t = drive(walled, "jackal", goal, start=Pose2D(start.x, start.y, heading), limit_s=40.0)
     assert not sim.entered_water and not sim.collided, sim.events
-    assert states[-1] == NavigatorState.NO_PATH and states[-10:] == [NavigatorState.NO_PATH] * 10
+    # No path, the recovery behaviours in turn, then a clear stop until a new goal.
+    assert NavigatorState.NO_PATH in states and NavigatorState.RECOVERING in states
+    assert states[-1] == NavigatorState.RECOVERY_FAILED and states[-10:] == [NavigatorState.RECOVERY_FAILED] * 10
     assert math.hypot(sim.x - goal[0], sim.y - goal[1]) > 2.5 + 0.6

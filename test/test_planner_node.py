@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from ganav_core.config import load_config, read_yaml, ros_parameters
+from ganav_core.errors import ConfigError
 from ganav_core.paths import params_dir
 from ganav_ros.params import flatten
 from ganav_ros.planner_node import PlannerNodeConfig, effective_planner_config
@@ -446,7 +447,9 @@ def test_planner_parameters_override_single_robot_file_values():
     assert tuned.controller.cruise_speed == 0.3 and tuned.search.inflation_radius == 0.5
     assert tuned.controller.horizon == jackal.controller.horizon
     assert tuned.search.cost_weight == jackal.search.cost_weight
-    assert effective_planner_config("jackal", {"planner.search.inflation_radius": ""}).search.inflation_radius is None
+    with pytest.raises(ConfigError, match=r"planner\.search\.inflation_radius"):  # "" is None, and it takes a number
+        effective_planner_config("jackal", {"planner.search.inflation_radius": ""})
+    assert effective_planner_config("jackal", {"planner.recovery.max_attempts": 2}).recovery.max_attempts == 2
     assert effective_planner_config("husky", {}).controller.cruise_speed == 0.5
     assert PlannerNodeConfig().control_rate == 10.0 and PlannerNodeConfig().input_timeout == 0.5
 

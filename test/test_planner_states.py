@@ -10,11 +10,11 @@ def test_states_keep_their_wire_strings():
     # The planner node's diagnostics carry these strings; tools and the demo read them back.
     assert [s.value for s in NavigatorState] == [
         "waiting_for_goal", "no_costmap", "no_odometry", "stale_costmap", "stale_odometry", "no_path", "cancelled",
-        "error", "goal_reached", "blocked", "driving", "rotating"]
+        "error", "recovering", "recovery_failed", "goal_reached", "blocked", "driving", "rotating"]
     assert [s.value for s in PlanStatus] == ["ok", "no_path", "goal_blocked", "start_outside", "start_blocked"]
     assert [s.value for s in ControllerStatus] == ["driving", "rotating", "goal_reached", "blocked"]
-    assert [s.value for s in TrialOutcome] == ["reached", "stopped_short", "collision", "water", "no_path", "stuck",
-                                               "timeout"]
+    assert [s.value for s in TrialOutcome] == ["reached", "stopped_short", "collision", "water", "no_path",
+                                               "recovery_failed", "stuck", "timeout"]
 
 
 def test_members_are_their_strings_in_text_and_json():

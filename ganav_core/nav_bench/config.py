@@ -29,6 +29,7 @@ class TrialOutcome(StrEnum):
     COLLISION = SimEventKind.COLLISION.value  # the simulator's event
     WATER = SimEventKind.WATER.value  # the simulator's event: the robot drove into water
     NO_PATH = NavigatorState.NO_PATH.value  # the navigator's state, for no_path_limit s in a row
+    RECOVERY_FAILED = NavigatorState.RECOVERY_FAILED.value  # the navigator gave up after its recovery behaviours
     STUCK = "stuck"  # moved less than stuck_distance in the last stuck_time seconds
     TIMEOUT = "timeout"  # the time limit passed
 
@@ -50,11 +51,12 @@ class TrialConfig:
     projection: Literal["flat", "elevation"] | None = None
     input_timeout: float = field(default=0.5, metadata={"min": 0.05, "max": 10.0})  # s (the planner node's)
     # The trial ends unsuccessfully after time_limit_factor x (straight-line distance / cruise speed) + 30 s,
-    # after no_path_limit s of uninterrupted "no path", or when the robot moved less than stuck_distance
-    # metres in the last stuck_time seconds.
+    # after no_path_limit s of uninterrupted "no path", when the navigator gives up after its recovery
+    # behaviours, or when the robot moved less than stuck_distance metres in the last stuck_time seconds
+    # (long enough for the recovery behaviours to run: a backstop).
     time_limit_factor: float = field(default=2.5, metadata={"min": 1.0, "max": 20.0})
     no_path_limit: float = field(default=10.0, metadata={"min": 0.5, "max": 600.0})
-    stuck_time: float = field(default=30.0, metadata={"min": 2.0, "max": 600.0})
+    stuck_time: float = field(default=90.0, metadata={"min": 2.0, "max": 600.0})
     stuck_distance: float = field(default=0.5, metadata={"min": 0.0, "max": 10.0})
     # Goal at this fraction of the expert route (1: the world's goal); shorter trials for tests.
     goal_route_fraction: float = field(default=1.0, metadata={"min": 0.05, "max": 1.0})

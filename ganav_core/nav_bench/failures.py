@@ -76,6 +76,7 @@ class FailureFacts:
     lethal_sectors: int = 0  # of 8 directions round the robot with a lethal cell within reach_m
     reach_m: float = math.nan
     time_limit_s: float = math.nan
+    recoveries: str = ""  # the recovery behaviours run since the robot last made progress, in order
 
 
 def _obstacle(f: FailureFacts) -> str:
@@ -96,6 +97,23 @@ def _shares(f: FailureFacts) -> str:
 
 def _planner(f: FailureFacts) -> str:
     return f"planner {f.planner_state}" + (f" ({f.planner_detail})" if f.planner_detail else "")
+
+
+def _why_stuck(f: FailureFacts, head: str) -> tuple[str, str]:
+    """(kind, text) of a robot that stopped making progress, from the last window's commands and plans."""
+    blocked = f.state_share.get(NavigatorState.BLOCKED.value, 0.0)
+    if f.lethal_sectors >= WEDGED_SECTORS:
+        return "wedged in clutter", (f"{head}; wedged in clutter: lethal cells within {f.reach_m:.2f} m in "
+                                     f"{f.lethal_sectors} of 8 directions")
+    if f.turn_flips >= OSCILLATION_TURN_FLIPS or f.plan_flips >= OSCILLATION_PLAN_FLIPS:
+        return "oscillation", (f"{head}; oscillating: the turn command changed sign {f.turn_flips} times, the plan's "
+                               f"heading reversed {f.plan_flips} times")
+    if f.commanded_m >= PUSHING_MIN_M and f.commanded_m >= PUSHING_RATIO * f.moved_m:
+        return "pushing against something", f"{head}; pushing: {f.commanded_m:.1f} m commanded, {f.moved_m:.2f} m moved"
+    if blocked >= BLOCKED_SHARE:
+        return "controller blocked", (f"{head}; every rollout unsafe in {100 * blocked:.0f} % of the commands "
+                                      f"(lethal cells within {f.reach_m:.2f} m in {f.lethal_sectors} of 8 directions)")
+    return _dominant(f), f"{head}; {_shares(f)}"
 
 
 def classify(f: FailureFacts) -> Cause:
@@ -149,23 +167,15 @@ def classify(f: FailureFacts) -> Cause:
                      f"{head}: lethal cells close every way{' to the goal' if f.goal_in_window else ''}{detail}")
     if outcome == TrialOutcome.STUCK:
         head = f"stuck: moved {f.moved_m:.2f} m in {f.window_s:g} s, {f.goal_distance_m:.1f} m from the goal"
-        blocked = f.state_share.get(NavigatorState.BLOCKED.value, 0.0)
-        if f.lethal_sectors >= WEDGED_SECTORS:
-            return Cause("stuck: wedged in clutter",
-                         f"{head}; wedged in clutter: lethal cells within {f.reach_m:.2f} m in {f.lethal_sectors} "
-                         "of 8 directions")
-        if f.turn_flips >= OSCILLATION_TURN_FLIPS or f.plan_flips >= OSCILLATION_PLAN_FLIPS:
-            return Cause("stuck: oscillation",
-                         f"{head}; oscillating: the turn command changed sign {f.turn_flips} times, the plan's "
-                         f"heading reversed {f.plan_flips} times")
-        if f.commanded_m >= PUSHING_MIN_M and f.commanded_m >= PUSHING_RATIO * f.moved_m:
-            return Cause("stuck: pushing against something",
-                         f"{head}; pushing: {f.commanded_m:.1f} m commanded, {f.moved_m:.2f} m moved")
-        if blocked >= BLOCKED_SHARE:
-            return Cause("stuck: controller blocked",
-                         f"{head}; every rollout unsafe in {100 * blocked:.0f} % of the commands "
-                         f"(lethal cells within {f.reach_m:.2f} m in {f.lethal_sectors} of 8 directions)")
-        return Cause(f"stuck: {_dominant(f)}", f"{head}; {_shares(f)}")
+        kind, text = _why_stuck(f, head)
+        return Cause(f"stuck: {kind}", text)
+    if outcome == TrialOutcome.RECOVERY_FAILED:
+        head = (f"gave up after the recovery behaviours ({f.recoveries or 'none'}), {f.goal_distance_m:.1f} m from "
+                f"the goal; moved {f.moved_m:.2f} m in the last {f.window_s:g} s")
+        if f.plan_status and f.plan_status != PlanStatus.OK:
+            return Cause("gave up: no path", f"{head}; no path ({f.planner_detail or f.plan_status})")
+        kind, text = _why_stuck(f, head)
+        return Cause(f"gave up: {kind}", text)
     if outcome == TrialOutcome.TIMEOUT:
         return Cause(f"timeout: {_dominant(f)}",
                      f"timeout after {f.time_limit_s:.0f} s, {f.goal_distance_m:.1f} m from the goal, {_planner(f)}; "

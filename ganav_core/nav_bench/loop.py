@@ -56,6 +56,7 @@ class TrialResult:
     selection: float = float("nan")
     frames: int = 0  # camera frames segmented
     false_forbidden_frames: int = 0  # of those, frames with a false forbidden region
+    recoveries: int = 0  # recovery behaviours the navigator ran (clear, back up, spin, wait)
     events: list = field(default_factory=list)
     stage_wall_s: dict = field(default_factory=dict)  # render, segment, lidar, costmap, planner
     trajectory: list = field(default_factory=list)  # [t, x, y, z] every few physics ticks
@@ -195,10 +196,16 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
             cmd = nav.control(t)
             stage["planner"] += time.perf_counter() - c0
             command = (cmd.v, cmd.w)
+            if cmd.clear_radius > 0:  # a recovery behaviour: what the costmap node does on ganav/clear_costmap
+                costmap.clear_outside(cmd.clear_radius)
+                fresh = True
             watch.commanded(cmd, nav.plan if replanned else None, odom.pose, pose)
             if cmd.state == NavigatorState.GOAL_REACHED:
                 near = math.hypot(pose.x - goal.x, pose.y - goal.y) <= planner_config.controller.goal_tolerance + 0.1
                 result.outcome = TrialOutcome.REACHED if near else TrialOutcome.STOPPED_SHORT
+                break
+            if cmd.state == NavigatorState.RECOVERY_FAILED:
+                result.outcome = TrialOutcome.RECOVERY_FAILED
                 break
             no_path = cmd.state == NavigatorState.NO_PATH
             no_path_since = (no_path_since if no_path_since is not None else t) if no_path else None
@@ -228,6 +235,7 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
     result.roughness = trajectory_roughness(track[:, 1:4])
     result.selection = trajectory_selection(world, track[:, 1:3])
     result.frames = len(false_regions)
+    result.recoveries = nav.recovery.total
     result.false_forbidden_frames = int(np.count_nonzero(np.asarray(false_regions) > 0))
     result.stage_wall_s = {k: round(v, 3) for k, v in stage.items()}
     result.trajectory = np.round(track[:: config.trajectory_every], 3).tolist()
@@ -336,7 +344,8 @@ class FailureWatch:
              "inflation_radius_m": pgrid.radius if pgrid is not None else math.nan,
              "goal_tolerance_m": planner_config.controller.goal_tolerance, "no_path_limit_s": self.config.no_path_limit,
              "time_limit_s": limit_s, "decay_time_s": costmap.config.decay_time,
-             "ground_clearance_m": profile.limits.ground_clearance, "step_limit_m": costmap.terrain.step_critical_m}
+             "ground_clearance_m": profile.limits.ground_clearance, "step_limit_m": costmap.terrain.step_critical_m,
+             "recoveries": ", ".join(nav.recovery.history)}
 
         def in_grid(layer: str, px, py) -> tuple[np.ndarray, np.ndarray]:
             """(layer's value, inside) of the last planning grid ("lethal" or "blocked") at world points."""
@@ -376,10 +385,10 @@ class FailureWatch:
                      goal_blocked=bool(gb))
             if outcome == TrialOutcome.NO_PATH:
                 f["open_without_inflation"] = _open_without_inflation(pgrid, (x, y), (goal.x, goal.y))
-            if outcome in (TrialOutcome.STUCK, TrialOutcome.TIMEOUT):
+            if outcome in (TrialOutcome.STUCK, TrialOutcome.TIMEOUT, TrialOutcome.RECOVERY_FAILED):
                 reach = pgrid.radius + 0.25
                 f.update(reach_m=reach, lethal_sectors=_lethal_sectors(pgrid, x, y, reach))
-        if outcome in (TrialOutcome.STUCK, TrialOutcome.TIMEOUT):
+        if outcome in (TrialOutcome.STUCK, TrialOutcome.TIMEOUT, TrialOutcome.RECOVERY_FAILED):
             t = xyz[-1][0]
             window = min(self.config.stuck_time, t)
             back = min(int(round(window * physics_rate)), len(xyz) - 1)

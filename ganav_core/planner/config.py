@@ -1,4 +1,4 @@
-"""Planner configuration: the `planner:` section of a robot file (`search:` and `controller:`).
+"""Planner configuration: the `planner:` section of a robot file (`search:`, `controller:`, `recovery:`).
 
     planner = load_planner_config("jackal")      # params/robots/jackal.yaml, section planner
     planner.controller.cruise_speed              # 0.65 for the Jackal
@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..robots import load_robot_section
+from .recovery import RecoveryConfig
 
 _NON_NEGATIVE = {"min": 0.0}
 
@@ -23,17 +24,31 @@ class SearchConfig:
     lethal_cost: int = field(default=100, metadata={"min": 1, "max": 100})
     # Cost given to unknown (-1) cells; at or above lethal_cost makes unknown lethal.
     unknown_cost: int = field(default=20, metadata={"min": 0, "max": 100})
-    # Lethal cells grow by the footprint's circumscribed radius (or this radius, when set) plus the margin.
-    inflation_radius: float | None = field(default=None, metadata={"min": 0.0, "max": 10.0})
+    # Inflation as Nav2's inflation layer does it, from the footprint's radii: a robot centred within
+    # the (padded) footprint's inscribed radius (+ inflation_margin) of a lethal cell surely collides,
+    # so those cells are blocked; beyond, the cost falls as inscribed_cost * exp(-cost_scaling_factor
+    # * (distance - inscribed radius)) out to inflation_radius. Cells within the circumscribed radius
+    # may collide depending on the heading: the search prices them, the controller checks the footprint.
+    inflation_radius: float = field(default=1.0, metadata={"min": 0.0, "max": 10.0})  # m from lethal cells
+    cost_scaling_factor: float = field(default=3.0, metadata={"min": 0.0, "max": 100.0})  # 1/m (Nav2's default)
+    inscribed_cost: int = field(default=99, metadata={"min": 0, "max": 99})
+    # Every footprint check uses the footprint grown by this on each side (Nav2's footprint_padding):
+    # a costmap marks an obstacle's cells where the LiDAR hit it, so its flanks can be a cell short.
+    footprint_padding: float = field(default=0.1, metadata={"min": 0.0, "max": 2.0})  # m
+    # m added to the padded footprint's inscribed radius: about the footprint check's error (6.5 cm
+    # for a Jackal), so the gaps the search takes are gaps the controller's check lets the robot through
     inflation_margin: float = field(default=0.05, metadata={"min": 0.0, "max": 5.0})
-    # Soft ramp beyond the inflated cells: cost ramp_cost at the edge, falling linearly to 0 over ramp_distance.
-    ramp_distance: float = field(default=0.6, metadata={"min": 0.0, "max": 10.0})
-    ramp_cost: int = field(default=40, metadata={"min": 0, "max": 99})
+    # The first footprint_check_distance metres of each path are checked with the oriented footprint
+    # (the path's tangent as the heading); where it meets a lethal cell the search is told to keep off
+    # that spot (a disc of the circumscribed less the inscribed radius) and runs again, at most
+    # footprint_check_passes more times. 0 turns it off.
+    footprint_check_distance: float = field(default=5.0, metadata={"min": 0.0, "max": 100.0})  # m
+    footprint_check_passes: int = field(default=3, metadata={"min": 0, "max": 20})
     # A goal in a lethal or inflated cell moves to the nearest free reachable cell within this radius.
     goal_snap_radius: float = field(default=1.0, metadata=_NON_NEGATIVE)
-    # A robot inside inflated cells starts its path from the nearest free cell within this radius.
+    # A robot inside blocked cells starts its path from the nearest free cell within this radius.
     start_escape_radius: float = field(default=1.0, metadata=_NON_NEGATIVE)
-    # Path smoothing: Laplacian passes that never move a point or segment into lethal or inflated cells.
+    # Path smoothing: Laplacian passes that never move a point or segment into blocked cells.
     smoothing_iterations: int = field(default=30, metadata={"min": 0, "max": 1000})
     smoothing_weight: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
     path_spacing: float = field(default=0.05, metadata={"min": 0.01, "max": 1.0})  # m between path points
@@ -73,6 +88,7 @@ class PlannerConfig:
 
     search: SearchConfig = field(default_factory=SearchConfig)
     controller: ControllerConfig = field(default_factory=ControllerConfig)
+    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
 
 
 def load_planner_config(robot: str | Path) -> PlannerConfig:

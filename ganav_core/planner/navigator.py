@@ -7,7 +7,10 @@
     nav.cancel_goal()               # drop the goal: idle until a new one
 
 Zero velocity whenever the costmap or the odometry is older than the timeout (or missing), when no
-path exists, and once the goal is reached (until a new goal arrives). Without a goal (none yet,
+path exists, and once the goal is reached (until a new goal arrives). When progress stops (or no
+path exists for a while) the recovery behaviours run (recovery.py): a command with `clear_radius`
+> 0 asks the caller to clear the costmap beyond that radius from the robot; when they are spent
+the state is RECOVERY_FAILED (zero velocity until a new goal). Without a goal (none yet,
 reached, cancelled) the navigator is idle: `IdleCommands` then lets a few zero commands out and
 nothing more, so a teleop or twist_mux input can drive the robot. Times are seconds on whatever
 clock the caller uses (the node uses the ROS clock, so simulated time works).
@@ -23,10 +26,13 @@ from ..robots import RobotProfile
 from .config import PlannerConfig
 from .costs import PlanningGrid, prepare_grid
 from .dwa import DwaController
+from .recovery import Recovery
 from .search import Plan, plan_path
 from .states import ControllerStatus, NavigatorState
 
-MOVING = (NavigatorState.DRIVING, NavigatorState.ROTATING)
+MOVING = (NavigatorState.DRIVING, NavigatorState.ROTATING, NavigatorState.RECOVERING)
+# States in which the robot tries to reach its goal: where the progress checker watches it.
+TRYING = (NavigatorState.DRIVING, NavigatorState.ROTATING, NavigatorState.BLOCKED, NavigatorState.NO_PATH)
 # No goal to drive to: the robot is left to other command sources.
 IDLE = (NavigatorState.WAITING, NavigatorState.GOAL_REACHED, NavigatorState.CANCELLED)
 
@@ -40,6 +46,7 @@ class NavCommand:
     w: float
     state: NavigatorState
     detail: str = ""
+    clear_radius: float = 0.0  # > 0: clear the costmap beyond this many metres from the robot (recovery)
 
     @property
     def moving(self) -> bool:
@@ -88,6 +95,7 @@ class Navigator:
         self.config = config
         self.input_timeout = float(input_timeout)
         self.controller = DwaController(config.controller, profile)
+        self.recovery = Recovery(config.recovery, profile)
         self.costmap: CostGrid | None = None
         self.costmap_time: float | None = None
         self._pgrid: PlanningGrid | None = None
@@ -118,6 +126,7 @@ class Navigator:
         self.goal, self.goal_reached, self.plan = (float(x), float(y)), False, None
         self.cancelled_goal = None
         self.controller.reset()
+        self.recovery.reset()
         return True
 
     def cancel_goal(self) -> bool:
@@ -127,6 +136,7 @@ class Navigator:
         self.cancelled_goal, self.goal = self.goal, None
         self.goal_reached, self.plan = False, None
         self.controller.reset()
+        self.recovery.reset()
         return True
 
     # -- state ----------------------------------------------------------------------------------
@@ -173,12 +183,27 @@ class Navigator:
             return NavCommand(0.0, 0.0, NavigatorState.WAITING, "no goal")
         problem = self.input_problem(now)
         if problem is not None:
+            self.recovery.pause()
             return NavCommand(0.0, 0.0, *problem)
         if not self.goal_reached and self.goal_distance() < self.config.controller.goal_tolerance:
             self.goal_reached = True
         if self.goal_reached:
             return NavCommand(0.0, 0.0, NavigatorState.GOAL_REACHED,
                               f"within {self.config.controller.goal_tolerance} m of the goal")
+        if self.recovery.exhausted:
+            return self._gave_up()
+        if self.recovery.active:
+            return self._recover(now)
+        cmd = self._drive(now)
+        if cmd.state in TRYING:
+            stalled = cmd.state in (NavigatorState.BLOCKED, NavigatorState.NO_PATH)
+            if self.recovery.watch(stalled, self.pose, now):
+                return self._recover(now)
+            if self.recovery.exhausted:
+                return self._gave_up()
+        return cmd
+
+    def _drive(self, now: float) -> NavCommand:
         if self.plan is None:
             self.replan(now)
         if not self.plan.ok:
@@ -194,3 +219,20 @@ class Navigator:
             return NavCommand(0.0, 0.0, NavigatorState.GOAL_REACHED, "at the nearest free cell to the blocked goal")
         detail = f"{cmd.valid_samples}/{cmd.samples} rollouts safe" if cmd.samples else ""
         return NavCommand(cmd.v, cmd.w, NavigatorState(cmd.status), detail)
+
+    def _recover(self, now: float) -> NavCommand:
+        toward = 0.0
+        if self.plan is not None and self.plan.ok and self.plan.target is not None:
+            tx, ty = self.plan.target
+            toward = math.remainder(math.atan2(ty - self.pose[1], tx - self.pose[0]) - self.pose[2], 2.0 * math.pi)
+        step = self.recovery.step(self.planning_grid(), self.pose, now, toward)
+        if step.done:  # plan afresh from wherever the behaviour left the robot
+            self.plan = None
+            self.controller.reset()
+        return NavCommand(step.v, step.w, NavigatorState.RECOVERING, step.detail, step.clear_radius)
+
+    def _gave_up(self) -> NavCommand:
+        r = self.recovery
+        return NavCommand(0.0, 0.0, NavigatorState.RECOVERY_FAILED,
+                          f"no progress after {r.attempts} recovery behaviours ({', '.join(r.history)}); "
+                          "send a new goal")

@@ -34,7 +34,7 @@ class ControllerStatus(StrEnum):
 
 
 class NavigatorState(StrEnum):
-    """The navigator's state; zero velocity in every state but DRIVING and ROTATING."""
+    """The navigator's state; zero velocity in every state but DRIVING, ROTATING and RECOVERING."""
 
     WAITING = "waiting_for_goal"
     NO_COSTMAP = "no_costmap"
@@ -44,6 +44,8 @@ class NavigatorState(StrEnum):
     NO_PATH = PlanStatus.NO_PATH.value  # any plan that is not OK
     CANCELLED = "cancelled"
     CONTROL_ERROR = "error"  # planning or control raised: zero velocity, reported, the node keeps running
+    RECOVERING = "recovering"  # a recovery behaviour runs (clear, back up, spin, wait)
+    RECOVERY_FAILED = "recovery_failed"  # no progress after every recovery attempt: stopped until a new goal
     GOAL_REACHED = ControllerStatus.GOAL_REACHED.value
     BLOCKED = ControllerStatus.BLOCKED.value
     DRIVING = ControllerStatus.DRIVING.value

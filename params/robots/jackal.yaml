@@ -61,10 +61,17 @@ planner:                       # TERP-style planner (ganav_core.planner); ROS pa
     cost_weight: 5.0           # step cost = step length x (1 + cost_weight x mean cell cost / 100)
     lethal_cost: 100           # cells at or above are lethal (TERP: 80)
     unknown_cost: 20           # cost of unknown (-1) cells
-    inflation_radius: null     # null: the footprint's circumscribed radius (0.333 m)
-    inflation_margin: 0.05     # m added to the inflation radius
-    ramp_distance: 0.6         # m of soft cost beyond the inflated cells
-    ramp_cost: 40              # cost at the inflated edge, falling to 0 over ramp_distance
+    # Inflation as Nav2's: blocked within the footprint's inscribed radius (0.216 m) + inflation_margin of a
+    # lethal cell; beyond, cost inscribed_cost x exp(-cost_scaling_factor x (d - inscribed)) out to
+    # inflation_radius. Between the inscribed and circumscribed (0.333 m) radii the controller's
+    # footprint check decides whether the robot fits at its heading.
+    inflation_radius: 1.0      # m
+    cost_scaling_factor: 3.0   # 1/m (Nav2's default)
+    inscribed_cost: 99
+    footprint_padding: 0.1     # m round the footprint in every collision check (Nav2's footprint_padding)
+    inflation_margin: 0.05     # m added to the inscribed radius (about the footprint check's error)
+    footprint_check_distance: 5.0  # m of each path checked with the oriented footprint (0: off)
+    footprint_check_passes: 3  # re-searches round spots where it does not fit
     goal_snap_radius: 1.0      # m: a blocked goal moves to the nearest free cell this close
     start_escape_radius: 1.0   # m: a robot inside inflated cells starts from the nearest free cell
     smoothing_iterations: 30

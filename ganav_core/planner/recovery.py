@@ -1,0 +1,228 @@
+"""Recovery when progress stops, as Nav2's behaviour server and its default behaviour tree do it.
+
+    recovery = Recovery(config.recovery, profile)
+    recovery.watch(stalled, pose, now)      # every control tick: True when a recovery should start
+    step = recovery.step(pgrid, pose, now)  # while recovery.active: a RecoveryStep (v, w, clear radius, detail)
+
+A progress checker (Nav2's SimpleProgressChecker: the robot must move `progress_radius` within
+`progress_time`) watches the robot while it tries to drive; no path, or every rollout blocked, for
+`stalled_time` counts as no progress too. Then one behaviour runs, in turn (Nav2's RoundRobin):
+clear the costmap except round the robot, back up (its footprint checked against the costmap behind
+it), spin in place (checked the same way), wait. A behaviour that cannot run safely is skipped (not
+counted) and the next one starts at once. After each one the caller replans. `max_attempts`
+behaviours without the robot getting `reset_distance` from where the first of them began ->
+`exhausted`: the navigator stops and reports it, until a new goal.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+from ..errors import ConfigError
+from ..robots import RobotProfile
+
+if TYPE_CHECKING:  # costs imports config, which imports this module
+    from .costs import PlanningGrid
+
+BEHAVIOURS = ("clear", "backup", "spin", "wait")
+
+
+@dataclass(frozen=True)
+class RecoveryConfig:
+    """The `planner: recovery:` section of a robot file (Nav2's defaults where Nav2 has one)."""
+
+    enabled: bool = True
+    progress_radius: float = field(default=0.5, metadata={"min": 0.01, "max": 10.0})  # m (Nav2: 0.5)
+    progress_time: float = field(default=10.0, metadata={"min": 0.5, "max": 600.0})  # s (Nav2: 10)
+    # No path or every rollout blocked for this long counts as no progress at once.
+    stalled_time: float = field(default=2.0, metadata={"min": 0.1, "max": 600.0})  # s
+    behaviours: tuple[str, ...] = BEHAVIOURS  # run in turn, one per recovery
+    clear_radius: float = field(default=3.0, metadata={"min": 0.0, "max": 100.0})  # m kept round the robot
+    # m (Nav2's tree: 0.30); None: one footprint length, so that a robot nosed into a pocket gets out
+    backup_distance: float | None = field(default=None, metadata={"min": 0.01, "max": 5.0})
+    backup_speed: float = field(default=0.15, metadata={"min": 0.01, "max": 2.0})  # m/s (Nav2's tree: 0.15)
+    spin_angle: float = field(default=1.57, metadata={"min": 0.1, "max": 6.3})  # rad (Nav2: 1.57)
+    spin_speed: float = field(default=0.6, metadata={"min": 0.05, "max": 5.0})  # rad/s
+    wait_time: float = field(default=5.0, metadata={"min": 0.0, "max": 600.0})  # s (Nav2's tree: 5)
+    max_attempts: int = field(default=6, metadata={"min": 1, "max": 1000})  # Nav2's number_of_retries: 6
+    # Attempts start again from zero once the robot is this far from where they began.
+    reset_distance: float = field(default=2.0, metadata={"min": 0.1, "max": 100.0})  # m
+
+    def __post_init__(self) -> None:
+        unknown = [b for b in self.behaviours if b not in BEHAVIOURS]
+        if unknown or not self.behaviours:
+            raise ConfigError(f"recovery.behaviours: {unknown or 'none given'}; use some of {', '.join(BEHAVIOURS)}")
+
+
+@dataclass(frozen=True)
+class RecoveryStep:
+    v: float
+    w: float
+    detail: str
+    clear_radius: float = 0.0  # > 0: clear the costmap beyond this many metres from the robot, now
+    done: bool = False  # the behaviour finished (or could not run): replan
+
+
+class ProgressChecker:
+    """Nav2's SimpleProgressChecker: progress is moving `radius` from the last anchor within `time`."""
+
+    def __init__(self, radius: float, time: float) -> None:
+        self.radius, self.time = float(radius), float(time)
+        self.anchor: tuple[float, float, float] | None = None  # x, y, t
+
+    def reset(self) -> None:
+        self.anchor = None
+
+    def check(self, x: float, y: float, now: float) -> bool:
+        """False once the robot has spent `time` without moving `radius` from the anchor."""
+        if self.anchor is None or math.hypot(x - self.anchor[0], y - self.anchor[1]) >= self.radius:
+            self.anchor = (x, y, now)
+            return True
+        return now - self.anchor[2] < self.time
+
+
+class Recovery:
+    """Watches progress and runs the recovery behaviours; holds no ROS and no costmap of its own."""
+
+    def __init__(self, config: RecoveryConfig, profile: RobotProfile) -> None:
+        self.config = config
+        self.w_max = min(config.spin_speed, profile.max_angular_velocity)
+        self.v_back = min(config.backup_speed, profile.max_linear_velocity)
+        self.backup_distance = (2.0 * profile.footprint_half_x if config.backup_distance is None
+                                else config.backup_distance)
+        self.progress = ProgressChecker(config.progress_radius, config.progress_time)
+        self.attempts = 0
+        self.total = 0  # behaviours started since the goal was set
+        self.exhausted = False
+        self.history: list[str] = []  # behaviours run (or skipped) since the last reset, in order
+        self._stalled_since: float | None = None
+        self._episode_start: tuple[float, float] | None = None
+        self._behaviour: str | None = None
+        self._turn = 0  # round-robin position: behaviours chosen, run or skipped
+        self._start: tuple[float, float, float, float] | None = None  # x, y, yaw, t of the running behaviour
+        self._spin_direction: float | None = None  # chosen when a spin starts
+
+    @property
+    def active(self) -> bool:
+        return self._behaviour is not None
+
+    def reset(self) -> None:
+        """A new goal: everything starts again."""
+        self.progress.reset()
+        self.attempts, self.total, self.exhausted, self.history, self._turn = 0, 0, False, [], 0
+        self._stalled_since = self._episode_start = self._behaviour = self._start = None
+
+    def pause(self) -> None:
+        """Inputs stale or missing: the robot is stopped on purpose, so that is not lack of progress."""
+        self.progress.reset()
+        self._stalled_since = None
+
+    def watch(self, stalled: bool, pose, now: float) -> bool:
+        """Called each control tick while driving (stalled: no path or every rollout blocked); True
+        when a recovery behaviour should start now."""
+        if not self.config.enabled or self.exhausted or self.active:
+            return False
+        x, y = float(pose[0]), float(pose[1])
+        if self._episode_start is not None and \
+                math.hypot(x - self._episode_start[0], y - self._episode_start[1]) >= self.config.reset_distance:
+            self.attempts, self.history, self._episode_start, self._turn = 0, [], None, 0
+        progressing = self.progress.check(x, y, now)
+        self._stalled_since = (self._stalled_since if self._stalled_since is not None else now) if stalled else None
+        long_stalled = self._stalled_since is not None and now - self._stalled_since >= self.config.stalled_time
+        if progressing and not long_stalled:
+            return False
+        if self.attempts >= self.config.max_attempts:
+            self.exhausted = True
+            return False
+        self._begin(pose, now)
+        return True
+
+    def _begin(self, pose, now: float) -> None:
+        behaviours = self.config.behaviours
+        self._behaviour = behaviours[self._turn % len(behaviours)]
+        self._turn += 1
+        self.attempts += 1
+        self.total += 1
+        if self._episode_start is None:
+            self._episode_start = (float(pose[0]), float(pose[1]))
+        self._start = (float(pose[0]), float(pose[1]), float(pose[2]), float(now))
+        self._spin_direction = None
+
+    def _finish(self, what: str) -> None:
+        self.history.append(what)
+        self._behaviour = self._start = None
+        self.progress.reset()
+        self._stalled_since = None
+
+    def step(self, pgrid: PlanningGrid | None, pose, now: float, toward: float = 0.0) -> RecoveryStep:
+        """The running behaviour's command; `toward` is the heading error to the path or goal (the
+        spin turns that way first). A behaviour that cannot start safely is skipped for the next."""
+        for _ in range(len(self.config.behaviours)):
+            step = self._step(pgrid, pose, now, toward)
+            if step is not None:
+                return step
+            # Skipped: it does not count; the next one in turn starts now.
+            self.attempts -= 1
+            self.total -= 1
+            self._begin(pose, now)
+        self._finish("none could run")
+        return RecoveryStep(0.0, 0.0, "recovery: no behaviour can run safely here", done=True)
+
+    def _step(self, pgrid: PlanningGrid | None, pose, now: float, toward: float) -> RecoveryStep | None:
+        behaviour = self._behaviour
+        n = f"recovery {self.attempts}/{self.config.max_attempts}"
+        x, y, yaw = (float(p) for p in pose)
+        x0, y0, yaw0, t0 = self._start
+        cfg = self.config
+        if behaviour == "clear":
+            self._finish("clear")
+            return RecoveryStep(0.0, 0.0, f"{n}: clearing the costmap beyond {cfg.clear_radius:g} m",
+                                clear_radius=max(cfg.clear_radius, 1e-3), done=True)
+        if behaviour == "wait":
+            if now - t0 >= cfg.wait_time:
+                self._finish("wait")
+                return RecoveryStep(0.0, 0.0, f"{n}: waited {cfg.wait_time:g} s", done=True)
+            return RecoveryStep(0.0, 0.0, f"{n}: waiting {now - t0:.1f}/{cfg.wait_time:g} s")
+        if behaviour == "backup":
+            distance = self.backup_distance
+            travelled = math.hypot(x - x0, y - y0)
+            left = distance - travelled
+            allowance = 2.0 * distance / self.v_back + 2.0
+            if left <= 0.0 or now - t0 > allowance:
+                self._finish("backup")
+                return RecoveryStep(0.0, 0.0, f"{n}: backed up {travelled:.2f} m", done=True)
+            if not self.backup_clear(pgrid, (x, y, yaw), left):
+                if travelled < 1e-3:
+                    self.history.append("backup (blocked)")
+                    return None
+                self._finish("backup")
+                return RecoveryStep(0.0, 0.0, f"{n}: backed up {travelled:.2f} m, the rest is not clear", done=True)
+            return RecoveryStep(-self.v_back, 0.0, f"{n}: backing up {travelled:.2f}/{distance:.2f} m")
+        # spin
+        turned = abs(math.remainder(yaw - yaw0, 2.0 * math.pi))
+        if self._spin_direction is None:
+            first = 1.0 if toward >= 0 else -1.0
+            clear = [d for d in (first, -first) if self.spin_clear(pgrid, (x, y, yaw), d * cfg.spin_angle)]
+            if not clear:
+                self.history.append("spin (blocked)")
+                return None
+            self._spin_direction = clear[0]
+        allowance = 2.0 * cfg.spin_angle / self.w_max + 2.0
+        if turned >= cfg.spin_angle - 0.05 or now - t0 > allowance:
+            self._finish("spin")
+            return RecoveryStep(0.0, 0.0, f"{n}: spun {math.degrees(turned):.0f} degrees", done=True)
+        left = self._spin_direction * (cfg.spin_angle - turned)
+        if not self.spin_clear(pgrid, (x, y, yaw), left):
+            self._finish("spin")
+            return RecoveryStep(0.0, 0.0, f"{n}: spin stopped after {math.degrees(turned):.0f} degrees, the "
+                                          "footprint would meet a lethal cell", done=True)
+        return RecoveryStep(0.0, self._spin_direction * self.w_max,
+                            f"{n}: spinning {math.degrees(turned):.0f}/{math.degrees(cfg.spin_angle):.0f} degrees")
+
+    # Lethal cells already under the footprint are left out of the checks, as in the controller.
+    def backup_clear(self, pgrid: PlanningGrid | None, pose, distance: float) -> bool:
+        return pgrid is not None and not pgrid.reverse_collides(pose, distance, pgrid.lethal_except_under(pose))
+
+    def spin_clear(self, pgrid: PlanningGrid | None, pose, angle: float) -> bool:
+        return pgrid is not None and not pgrid.spin_collides(pose, angle, pgrid.lethal_except_under(pose))

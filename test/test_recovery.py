@@ -1,0 +1,139 @@
+"""Recovery behaviours on hand-built costmaps, closed loop with a unicycle that follows the commands:
+the progress checker fires and the behaviours run in order; a robot boxed in on three sides backs
+out and reaches a goal behind the box; a blocked back-up or spin is skipped; giving up is a state."""
+import math
+from dataclasses import replace
+
+import cv2
+import numpy as np
+import pytest
+
+from ganav_core.grid import CostGrid
+from ganav_core.planner import NavigatorState, load_planner_config
+from ganav_core.planner.navigator import Navigator
+from ganav_core.planner.recovery import ProgressChecker, RecoveryConfig
+from ganav_core.robots import load_robot
+
+JACKAL = load_robot("jackal")
+RES = 0.05
+
+
+def grid_with(*boxes, size=12.0) -> CostGrid:
+    """A free grid centred on the origin with lethal axis-aligned boxes (x0, x1, y0, y1)."""
+    n = int(round(size / RES))
+    data = np.zeros((n, n), np.int8)
+    for x0, x1, y0, y1 in boxes:
+        c0, c1 = int(round((x0 + size / 2) / RES)), int(round((x1 + size / 2) / RES))
+        r0, r1 = int(round((y0 + size / 2) / RES)), int(round((y1 + size / 2) / RES))
+        data[r0:r1, c0:c1] = 100
+    return CostGrid(data, RES, -size / 2, -size / 2)
+
+
+def footprint_hits(grid: CostGrid, x: float, y: float, yaw: float) -> bool:
+    """Oracle: the footprint rectangle against every lethal cell square (OpenCV polygon intersection)."""
+    hx, hy = JACKAL.footprint_half_x, JACKAL.footprint_half_y
+    c, s = math.cos(yaw), math.sin(yaw)
+    foot = np.asarray([[x + c * px - s * py, y + s * px + c * py]
+                       for px, py in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))], np.float32)
+    rows, cols = np.nonzero(grid.data >= 100)
+    cx, cy = grid.cell_to_world(rows, cols)
+    near = np.hypot(cx - x, cy - y) < math.hypot(hx, hy) + RES
+    for px, py in zip(cx[near], cy[near]):
+        h = RES / 2
+        cell = np.asarray([[px - h, py - h], [px + h, py - h], [px + h, py + h], [px - h, py + h]], np.float32)
+        if cv2.intersectConvexConvex(foot, cell)[0] > 1e-9:
+            return True
+    return False
+
+
+def drive(nav: Navigator, grid: CostGrid, pose, seconds: float, frozen: bool = False, dt: float = 0.1):
+    """Closed loop at 10 Hz (replans at 2 Hz); `frozen`: the robot does not move whatever it is told.
+    Returns (poses, states, details, clears)."""
+    x, y, yaw = pose
+    v = w = 0.0
+    poses, states, details, clears = [], [], [], []
+    for k in range(int(round(seconds / dt))):
+        t = k * dt
+        nav.set_costmap(grid, t)
+        nav.set_odometry(x, y, yaw, v, w, t)
+        if k % 5 == 0:
+            nav.replan(t)
+        cmd = nav.control(t)
+        states.append(cmd.state)
+        details.append(cmd.detail)
+        if cmd.clear_radius > 0:
+            clears.append(cmd.clear_radius)
+        if not frozen:
+            v, w = cmd.v, cmd.w
+            yaw += w * dt
+            x += v * dt * math.cos(yaw)
+            y += v * dt * math.sin(yaw)
+        poses.append((x, y, yaw))
+        if cmd.state in (NavigatorState.GOAL_REACHED, NavigatorState.RECOVERY_FAILED):
+            break
+    return poses, states, details, clears
+
+
+def jackal_navigator(**recovery) -> Navigator:
+    config = load_planner_config("jackal")
+    return Navigator(JACKAL, replace(config, recovery=replace(config.recovery, **recovery)), input_timeout=0.5)
+
+
+def test_progress_checker_is_nav2s_radius_in_time():
+    checker = ProgressChecker(0.5, 10.0)
+    assert checker.check(0.0, 0.0, 0.0) and checker.check(0.3, 0.0, 9.9)
+    assert not checker.check(0.4, 0.0, 10.0)  # 10 s without getting 0.5 m from where it was at t = 0
+    assert checker.check(0.5, 0.0, 10.1)  # 0.5 m: progress, a new anchor
+    assert checker.check(0.5, 0.0, 20.0) and not checker.check(0.5, 0.0, 20.1)
+
+
+def test_the_progress_checker_fires_and_the_behaviours_run_in_order_then_it_gives_up():
+    nav = jackal_navigator()
+    nav.set_goal(4.0, 0.0, 0.0)
+    _, states, details, clears = drive(nav, grid_with(), (0.0, 0.0, 0.0), 200.0, frozen=True)
+    first = states.index(NavigatorState.RECOVERING)
+    assert first * 0.1 == pytest.approx(10.0, abs=0.15)  # Nav2's 0.5 m in 10 s
+    assert all(s == NavigatorState.DRIVING for s in states[:first])
+    assert nav.recovery.history == ["clear", "backup", "spin", "wait", "clear", "backup"]
+    assert clears == [3.0, 3.0]
+    assert states[-1] == NavigatorState.RECOVERY_FAILED
+    assert "no progress after 6 recovery behaviours (clear, backup, spin, wait, clear, backup)" in details[-1]
+    nav.set_goal(-4.0, 0.0, 200.0)  # a new goal starts afresh
+    assert nav.recovery.attempts == 0 and not nav.recovery.exhausted
+
+
+def test_a_robot_boxed_in_on_three_sides_backs_out_and_reaches_the_goal_behind():
+    # A pocket 0.8 m wide and 1 m deep opening towards -x; the Jackal inside, nose in, too long
+    # to turn (its footprint padded by 0.1 m is 0.71 x 0.63 m, 0.95 m across). The goal lies behind
+    # the pocket's end.
+    pocket = grid_with((0.0, 1.1, 0.4, 0.5), (0.0, 1.1, -0.5, -0.4), (1.0, 1.1, -0.5, 0.5))
+    nav = jackal_navigator()
+    nav.set_goal(2.5, 0.0, 0.0)
+    start = (0.45, 0.0, 0.0)
+    poses, states, details, _ = drive(nav, pocket, start, 150.0)
+    assert not any(footprint_hits(pocket, *p) for p in poses[::2])
+    backed = [p for p, s, d in zip(poses, states, details) if s == NavigatorState.RECOVERING and "backing up" in d]
+    assert backed and min(p[0] for p in backed) < start[0] - 0.25  # it backed straight out
+    assert nav.recovery.total >= 2
+    assert states[-1] == NavigatorState.GOAL_REACHED, (states[-1], details[-1], nav.recovery.history)
+    assert math.hypot(poses[-1][0] - 2.5, poses[-1][1]) < 0.35
+
+
+def test_a_blocked_backup_and_spin_are_skipped_not_driven():
+    # Boxed in on all four sides, tight: nothing is safe, so every behaviour but clear and wait is skipped.
+    box = grid_with((-0.55, 0.55, 0.33, 0.45), (-0.55, 0.55, -0.45, -0.33), (0.4, 0.55, -0.45, 0.45),
+                    (-0.55, -0.4, -0.45, 0.45))
+    nav = jackal_navigator(max_attempts=4)
+    nav.set_goal(3.0, 0.0, 0.0)
+    poses, states, _, _ = drive(nav, box, (0.0, 0.0, 0.0), 120.0)
+    # Skipped behaviours do not count: four that ran (clear, wait, clear, wait).
+    assert nav.recovery.history == ["clear", "backup (blocked)", "spin (blocked)", "wait"] * 2
+    assert states[-1] == NavigatorState.RECOVERY_FAILED
+    assert max(math.hypot(x, y) for x, y, _ in poses) < 0.02 and max(abs(yaw) for *_, yaw in poses) < 0.05
+
+
+def test_recovery_config_names_a_bad_behaviour():
+    from ganav_core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"recovery\.behaviours"):
+        RecoveryConfig(behaviours=("clear", "dance"))
