@@ -196,23 +196,33 @@ def _ground_ring(radius=3.0, count=400, height=-0.55):
     return np.stack([radius * np.cos(a), radius * np.sin(a), np.full(count, height)], 1)
 
 
-def test_bad_input_is_counted_never_crashes_and_a_jump_clears_the_map():
+# The profile's camera, and diagnostics and grids often enough for a test to wait on.
+QUICK = {"camera_info_topic": "", "diagnostics_rate": 5.0, "publish_rate": 20.0}
+
+
+def _listen(peer) -> tuple[list, list]:
+    """Subscribe the peer to the costmap (latched) and /diagnostics; (grids, diagnostics) fill as they come."""
     from diagnostic_msgs.msg import DiagnosticArray
-    from nav_msgs.msg import OccupancyGrid, Odometry
+    from nav_msgs.msg import OccupancyGrid
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+
+    grids, diags = [], []
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    peer.node.create_subscription(OccupancyGrid, "/ganav/costmap", grids.append, latched)
+    peer.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 20)
+    return grids, diags
+
+
+def test_bad_input_is_counted_never_crashes_and_a_jump_clears_the_map():
+    from nav_msgs.msg import Odometry
     from sensor_msgs.msg import Image, PointCloud2
 
     from ganav_ros.diagnostics import diagnostics_values
 
     domain = DOMAINS["bad_input"]
-    params = {"camera_info_topic": "", "diagnostics_rate": 5.0, "publish_rate": 20.0}
-    with node_process("ganav_ros.costmap_node", params, domain) as proc, Peer(domain) as peer:
+    with node_process("ganav_ros.costmap_node", QUICK, domain) as proc, Peer(domain) as peer:
         wait_for_line(proc, "ready:")
-        grids, diags = [], []
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        peer.node.create_subscription(OccupancyGrid, "/ganav/costmap", grids.append, latched)
-        peer.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 20)
+        grids, diags = _listen(peer)
         odom = peer.node.create_publisher(Odometry, "/odom", 50)
         cloud = peer.node.create_publisher(PointCloud2, "/lidar/points", 10)
         mask = peer.node.create_publisher(Image, "/ganav/groups", 10)
@@ -266,23 +276,16 @@ def test_bad_input_is_counted_never_crashes_and_a_jump_clears_the_map():
 
 
 def test_a_clear_request_forgets_what_lies_beyond_its_radius():
-    from diagnostic_msgs.msg import DiagnosticArray
-    from nav_msgs.msg import OccupancyGrid, Odometry
-    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from nav_msgs.msg import Odometry
     from sensor_msgs.msg import PointCloud2
     from std_msgs.msg import Float32
 
     from ganav_ros.diagnostics import diagnostics_values
 
     domain = DOMAINS["clear"]
-    params = {"camera_info_topic": "", "diagnostics_rate": 5.0, "publish_rate": 20.0}
-    with node_process("ganav_ros.costmap_node", params, domain) as proc, Peer(domain) as peer:
+    with node_process("ganav_ros.costmap_node", QUICK, domain) as proc, Peer(domain) as peer:
         wait_for_line(proc, "ready:")
-        grids, diags = [], []
-        latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        peer.node.create_subscription(OccupancyGrid, "/ganav/costmap", grids.append, latched)
-        peer.node.create_subscription(DiagnosticArray, "/diagnostics", diags.append, 20)
+        grids, diags = _listen(peer)
         odom = peer.node.create_publisher(Odometry, "/odom", 50)
         cloud = peer.node.create_publisher(PointCloud2, "/lidar/points", 10)
         clear = peer.node.create_publisher(Float32, "/ganav/clear_costmap", 5)

@@ -12,7 +12,14 @@ from ganav_core.groups import GROUP_NAMES, RUGD_CLASS_ID, load_grouping
 from ganav_core.inference import SHIPPED_CHECKPOINT
 from ganav_core.nav_bench import TrialConfig, TrialOutcome, TrialResult, run_trial
 from ganav_core.nav_bench.loop import TruthLabeller, trial_schedule
-from ganav_core.nav_bench.report import cell_figures, format_markdown, format_table, summarise, write_json
+from ganav_core.nav_bench.report import (
+    cell_figures,
+    format_markdown,
+    format_outcomes,
+    format_table,
+    summarise,
+    write_json,
+)
 from ganav_core.nav_bench.runner import BenchmarkRun, run_benchmark
 from ganav_core.sim.nav_metrics import false_forbidden_regions, forbidden_false_positive_rate, trajectory_roughness
 
@@ -169,6 +176,10 @@ def test_summary_figures_and_targets_by_hand(tmp_path):
     doc = json.loads((tmp_path / "nav.json").read_text())
     assert doc["trial_results"][5]["roughness"] is None  # NaN written as null
     assert cell_figures([])["success"] is None
+    results[8].recoveries, results[9].recoveries = 3, 1
+    summary = summarise(run)
+    assert summary["cells"]["trail"]["ganav"]["recoveries"] == 4
+    assert "(4 recovery behaviours)" in format_outcomes(run, summary)
 
 
 def test_cli_runs_one_ground_truth_trial_with_figures_in_range(tmp_path, capsys):

@@ -120,7 +120,8 @@ def test_a_robot_boxed_in_on_three_sides_backs_out_and_reaches_the_goal_behind()
 
 
 def test_a_blocked_backup_and_spin_are_skipped_not_driven():
-    # Boxed in on all four sides, tight: nothing is safe, so every behaviour but clear and wait is skipped.
+    # Boxed in on all four sides, tight: no back-up or spin is safe, so every behaviour but clear and
+    # wait is skipped.
     box = grid_with((-0.55, 0.55, 0.33, 0.45), (-0.55, 0.55, -0.45, -0.33), (0.4, 0.55, -0.45, 0.45),
                     (-0.55, -0.4, -0.45, 0.45))
     nav = jackal_navigator(max_attempts=4)
@@ -129,7 +130,10 @@ def test_a_blocked_backup_and_spin_are_skipped_not_driven():
     # Skipped behaviours do not count: four that ran (clear, wait, clear, wait).
     assert nav.recovery.history == ["clear", "backup (blocked)", "spin (blocked)", "wait"] * 2
     assert states[-1] == NavigatorState.RECOVERY_FAILED
-    assert max(math.hypot(x, y) for x, y, _ in poses) < 0.02 and max(abs(yaw) for *_, yaw in poses) < 0.05
+    # It may turn a little inside the box (its footprint as it is, not the padded one, is what must
+    # not touch), but it never touches and never gets out.
+    assert not any(footprint_hits(box, *p) for p in poses)
+    assert max(math.hypot(x, y) for x, y, _ in poses) < 0.05
 
 
 def test_recovery_config_names_a_bad_behaviour():

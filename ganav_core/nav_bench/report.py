@@ -55,6 +55,7 @@ def cell_figures(results) -> dict:
         "path_length_m": _mean(r.path_length_m for r in results),
         "sim_time_s": _mean(r.sim_time_s for r in results),
         "wall_time_per_trial_s": _mean(r.wall_time_s for r in results),
+        "recoveries": sum(r.recoveries for r in results),  # recovery behaviours run, all trials together
     }
 
 
@@ -142,6 +143,8 @@ def format_outcomes(run: BenchmarkRun, summary: dict) -> str:
         for p in run.planners:
             cell = summary["cells"][s][p]
             ends = ", ".join(f"{k.replace('_', ' ')} {v}" for k, v in cell["outcomes"].items())
+            if cell["recoveries"]:
+                ends += f" ({cell['recoveries']} recovery behaviours)"
             lines.append(f"  {s:<10} {PLANNER_LABELS[p]:<28} {ends}")
     return "\n".join(lines)
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import functools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
@@ -61,6 +61,7 @@ class PlanningGrid:
     outside_cost: float  # cost the controller assumes beyond the grid (the unknown cost)
     half_x: float = 0.0  # the padded footprint's half sizes (its collision check)
     half_y: float = 0.0
+    padding: float = 0.0  # how much of half_x / half_y is padding
 
     @property
     def resolution(self) -> float:
@@ -99,6 +100,21 @@ class PlanningGrid:
         """The lethal cells less those the footprint at `pose` already overlaps; None when it overlaps none."""
         under = self.cells_under(*pose)
         return self.lethal & ~under if under.any() else None
+
+    def unpadded(self) -> PlanningGrid:
+        """The same grid checked with the footprint as it is (no padding)."""
+        if self.padding <= 0:
+            return self
+        return replace(self, half_x=self.half_x - self.padding, half_y=self.half_y - self.padding, padding=0.0)
+
+    def checks_at(self, pose) -> tuple[PlanningGrid, np.ndarray | None]:
+        """(grid, lethal) to check motions from `pose` with. The padding is a margin, not a wall:
+        where the padded footprint already overlaps lethal cells the footprint as it is is checked
+        instead; only cells that one overlaps (map noise under the robot) are left out."""
+        if not self.cells_under(*pose).any():
+            return self, None
+        exact = self.unpadded()
+        return exact, exact.lethal_except_under(pose)
 
     def spin_collides(self, pose, angle: float, lethal: np.ndarray | None = None) -> bool:
         """Whether turning in place by `angle` (rad, signed) brings the footprint onto a lethal cell
@@ -152,7 +168,7 @@ def prepare_grid(grid: CostGrid, config: SearchConfig, profile: RobotProfile) ->
     traversal[blocked] = np.inf
     return PlanningGrid(grid, cost, lethal, blocked, clearance.astype(np.float32), traversal, radius,
                         float(config.unknown_cost), profile.footprint_half_x + config.footprint_padding,
-                        profile.footprint_half_y + config.footprint_padding)
+                        profile.footprint_half_y + config.footprint_padding, config.footprint_padding)
 
 
 @functools.lru_cache(maxsize=8)

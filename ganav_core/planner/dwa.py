@@ -186,15 +186,15 @@ class DwaController:
             self.rotating = False
         elif not self.rotating and abs(heading_error) > threshold:
             self.rotating = True
-        lethal = pgrid.lethal_except_under((x, y, yaw))
+        check, lethal = pgrid.checks_at((x, y, yaw))
         if self.rotating:
             turn = float(np.clip(1.5 * heading_error, -self.w_max, self.w_max))
             # The turn the robot is about to make, over the horizon or until aligned.
             angle = math.copysign(min(abs(heading_error), self.w_max * cfg.horizon), heading_error)
-            if pgrid.spin_collides((x, y, yaw), angle, lethal):
+            if check.spin_collides((x, y, yaw), angle, lethal):
                 other = -math.copysign(min(2.0 * math.pi - abs(heading_error), self.w_max * cfg.horizon),
                                        heading_error)
-                turn = None if pgrid.spin_collides((x, y, yaw), other, lethal) else math.copysign(self.w_max, other)
+                turn = None if check.spin_collides((x, y, yaw), other, lethal) else math.copysign(self.w_max, other)
             if turn is not None:
                 v_cmd, w_cmd = self._limited(v, w, 0.0, turn)
                 return Command(v_cmd, w_cmd, ControllerStatus.ROTATING, heading_error=heading_error)
@@ -202,7 +202,7 @@ class DwaController:
 
         vs, ws = self.window(v, w, goal_distance if goal_is_final else None)
         roll = self.rollout(x, y, yaw, v, w, vs, ws)
-        valid = ~self._collides(pgrid, roll, (x, y, yaw), lethal)
+        valid = ~self._collides(check, roll, (x, y, yaw), lethal)
         n_valid = int(valid.sum())
         # Standing still is always safe; when nothing else is, the robot is blocked.
         moving = (np.abs(vs) > 1e-3) | (np.abs(ws) > 1e-3)

@@ -220,9 +220,15 @@ class Recovery:
         return RecoveryStep(0.0, self._spin_direction * self.w_max,
                             f"{n}: spinning {math.degrees(turned):.0f}/{math.degrees(cfg.spin_angle):.0f} degrees")
 
-    # Lethal cells already under the footprint are left out of the checks, as in the controller.
+    # Checked as the controller does (PlanningGrid.checks_at): padded, or as it is where the padding already overlaps.
     def backup_clear(self, pgrid: PlanningGrid | None, pose, distance: float) -> bool:
-        return pgrid is not None and not pgrid.reverse_collides(pose, distance, pgrid.lethal_except_under(pose))
+        if pgrid is None:
+            return False
+        check, lethal = pgrid.checks_at(pose)
+        return not check.reverse_collides(pose, distance, lethal)
 
     def spin_clear(self, pgrid: PlanningGrid | None, pose, angle: float) -> bool:
-        return pgrid is not None and not pgrid.spin_collides(pose, angle, pgrid.lethal_except_under(pose))
+        if pgrid is None:
+            return False
+        check, lethal = pgrid.checks_at(pose)
+        return not check.spin_collides(pose, angle, lethal)
