@@ -80,6 +80,24 @@ def test_stuck_causes():
                                                                f"{head}; rotating 60 %, driving 40 %")
 
 
+def test_gave_up_causes():
+    base = dict(window_s=90.0, moved_m=2.7, goal_distance_m=34.9, reach_m=0.62, commanded_m=3.0,
+                state_share={"driving": 0.83, "recovering": 0.17})
+    boxed = FailureFacts("recovery_failed", **base, plan_status="ok",
+                         recoveries="clear, backup (blocked), spin (blocked), wait, clear, backup (blocked)")
+    cause = classify(boxed)
+    assert cause.key == "gave up: boxed in"
+    assert cause.text.startswith("gave up after the recovery behaviours (clear, backup (blocked), spin (blocked), "
+                                 "wait, clear, backup (blocked)), 34.9 m from the goal; moved 2.70 m in the last 90 s")
+    one_clear = FailureFacts("recovery_failed", **base, plan_status="ok", turn_flips=9,
+                             recoveries="clear, backup, spin (blocked), wait")
+    assert classify(one_clear).key == "gave up: oscillation"  # a back-up ran: not boxed in; the stuck analysis
+    lost = FailureFacts("recovery_failed", **base, plan_status="no_path", planner_detail="the goal is walled off",
+                        recoveries="clear, wait")
+    assert classify(lost) == Cause("gave up: no path", classify(lost).text)
+    assert classify(lost).text.endswith("; no path (the goal is walled off)")
+
+
 def test_timeout_and_stopped_short_causes():
     timeout = FailureFacts("timeout", time_limit_s=275.4, goal_distance_m=8.26, planner_state="driving",
                            planner_detail="12/189 rollouts safe", window_s=30.0, moved_m=3.04,

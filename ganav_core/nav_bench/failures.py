@@ -174,6 +174,10 @@ def classify(f: FailureFacts) -> Cause:
                 f"the goal; moved {f.moved_m:.2f} m in the last {f.window_s:g} s")
         if f.plan_status and f.plan_status != PlanStatus.OK:
             return Cause("gave up: no path", f"{head}; no path ({f.planner_detail or f.plan_status})")
+        tried = [r.strip() for r in f.recoveries.split(",") if r.strip()]
+        moves = [r for r in tried if r.startswith(("backup", "spin"))]
+        if moves and all(r.endswith("(blocked)") for r in moves):
+            return Cause("gave up: boxed in", f"{head}; boxed in: no back-up or spin was clear of lethal cells")
         kind, text = _why_stuck(f, head)
         return Cause(f"gave up: {kind}", text)
     if outcome == TrialOutcome.TIMEOUT:
