@@ -27,7 +27,7 @@ import cv2
 import numpy as np
 from skimage.graph import MCP_Geometric
 
-from ..geometry import path_length
+from ..geometry import arc_lengths, path_length
 from .config import SearchConfig
 from .costs import PlanningGrid, disk_kernel
 from .smoothing import smooth_path
@@ -162,7 +162,7 @@ def first_misfit(pgrid: PlanningGrid, path: np.ndarray, distance: float) -> tupl
     where the footprint, heading along the path, meets a lethal cell; None when it fits throughout."""
     if len(path) < 3:
         return None
-    along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(path, axis=0).T))])
+    along = arc_lengths(path)
     check = (along > pgrid.footprint.circumscribed) & (along <= distance)
     if not check.any():
         return None
