@@ -86,6 +86,26 @@ def test_low_rocks_pass_under_the_chassis_but_trees_do_not(husky):
     assert not sim.collided and sim.x > 17.0
 
 
+def test_a_log_sunk_into_a_slope_blocks_only_where_it_stands_above_the_ground(husky):
+    # Ground rising 0.3 m per metre in y; a log along y through (15, 30), lying at its centre's ground
+    # (top 0.27 m there): from y ~ 30.9 on its top is below the ground, the rendered hill covers it.
+    heights = np.broadcast_to(0.3 * (cell_centres(N)[:, None] - 30.0), (N, N)).astype(np.float32)
+    log = dict(kind=2, class_id=C["log"], x=15.0, y=30.0, z=0.0, radius=0.15, height=0.27, length=4.0,
+               yaw=math.pi / 2)
+    world = make_test_world(heights=heights, obstacles=[log])
+
+    def drive(y):
+        sim = RobotSimulator(world, husky, start=Pose2D(12.0, y, 0.0))
+        for _ in range(400):
+            sim.step(0.8, 0.0, 0.02)
+        return sim
+
+    buried = drive(31.6)
+    assert not buried.collided and buried.x > 17.0
+    standing = drive(29.0)  # 0.57 m of log above the ground here
+    assert standing.collided and standing.x + husky.footprint_half_x <= 15.0 - 0.15 + 1e-6
+
+
 def test_entering_water_is_reported_once_per_entry(husky):
     classes = np.full((N, N), C["grass"], np.uint8)
     classes[:, int(20 / RES):int(22 / RES)] = C["water"]

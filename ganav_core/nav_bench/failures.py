@@ -47,7 +47,7 @@ class FailureFacts:
     obstacle_height_m: float = math.nan
     ground_clearance_m: float = math.nan
     step_limit_m: float = math.nan  # the costmap's step_critical_m: steps this high are lethal
-    obstacle_ever_lethal: bool = False  # some cell of its footprint lethal in some costmap the planner got
+    obstacle_ever_lethal: bool = False  # some cell of the part of its footprint that was hit lethal in some costmap
     obstacle_lethal_at_end: bool = False  # ... in the last costmap the planner got
     obstacle_in_window: bool = False  # its footprint inside that costmap's window
     obstacle_age_s: float = math.nan  # seconds since the LiDAR last saw its cells (inf: never)

@@ -316,10 +316,17 @@ class FailureWatch:
         out[inside] = self.ever[row[inside], col[inside]]
         return out
 
-    def obstacle_points(self, index: int) -> tuple[np.ndarray, np.ndarray]:
-        """Centres of the costmap cells within one cell of an obstacle's footprint circles."""
+    def obstacle_points(self, index: int,
+                        near: tuple[float, float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Centres of the costmap cells within one cell of an obstacle's footprint circles; with
+        `near` (x, y, reach) only of the circles within reach of that point (the part that was hit:
+        a 4 m log can be well mapped at one end and missing at the other)."""
         circles = self.world.obstacles.footprint_circles()
         circles = circles[circles[:, 3] == index]
+        if near is not None:
+            px, py, reach = near
+            close = np.hypot(circles[:, 0] - px, circles[:, 1] - py) <= circles[:, 2] + reach
+            circles = circles[close] if close.any() else circles
         xs, ys = [], []
         for cx, cy, radius, _ in circles:
             reach = radius + self.res
@@ -358,7 +365,8 @@ class FailureWatch:
         if outcome == TrialOutcome.COLLISION:
             hit = next(e for e in events if e.kind == SimEventKind.COLLISION)
             obstacle = int(hit.detail.split()[-1])
-            ox, oy = self.obstacle_points(obstacle)
+            reach = math.hypot(profile.footprint_half_x, profile.footprint_half_y) + 0.1
+            ox, oy = self.obstacle_points(obstacle, (x, y, reach))
             lethal_now, inside = in_grid("lethal", ox, oy)
             geometry = costmap.window.geometry
             row, col = geometry.cell_of(ox, oy)

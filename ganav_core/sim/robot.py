@@ -95,6 +95,18 @@ def terrain_attitude(world: World, x: float, y: float, yaw: float, foot: np.ndar
     return z0, roll, pitch
 
 
+def solid_circles(world: World, ground_clearance: float) -> np.ndarray:
+    """(M, 4) footprint circles the chassis cannot pass over: low rocks, and the stretches of a log
+    sunk into a slope, standing no more than `ground_clearance` above the ground, pass under it."""
+    circles = world.obstacles.footprint_circles()
+    if not len(circles):
+        return circles
+    kinds = world.obstacles.kind[circles[:, 3].astype(int)]
+    above = world.obstacles.protrusion(circles, world.height_at(circles[:, 0], circles[:, 1]))
+    low = np.isin(kinds, (KIND_ID["rock"], KIND_ID["log"])) & (above <= ground_clearance)
+    return circles[~low]
+
+
 class RobotSimulator:
     """Unicycle robot driven by (v, w) commands, one physics step at a time."""
 
@@ -116,12 +128,7 @@ class RobotSimulator:
         self.odom_x, self.odom_y, self.odom_yaw = self.x, self.y, self.yaw
         self._measured = (0.0, 0.0)
         self._foot = footprint_samples(profile.footprint_half_x, profile.footprint_half_y)
-        circles = world.obstacles.footprint_circles()
-        kinds = world.obstacles.kind[circles[:, 3].astype(int)] if len(circles) else np.zeros(0, int)
-        heights = world.obstacles.height[circles[:, 3].astype(int)] if len(circles) else np.zeros(0)
-        # Low rocks pass under the chassis.
-        solid = (kinds != KIND_ID["rock"]) | (heights > profile.limits.ground_clearance)
-        self._circles = circles[solid]
+        self._circles = solid_circles(world, profile.limits.ground_clearance)
         self.z, self.roll, self.pitch = self._attitude(self.x, self.y, self.yaw)
 
     # -- state ----------------------------------------------------------------------------------

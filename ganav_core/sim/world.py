@@ -74,6 +74,13 @@ class Obstacles:
     def kind_name(self, index: int) -> str:
         return OBSTACLE_KINDS[int(self.kind[index])]
 
+    def protrusion(self, circles: np.ndarray, ground: np.ndarray) -> np.ndarray:
+        """(M,) how far each footprint circle's obstacle stands above `ground` (the terrain height
+        under the circle's centre): its top (z + height) less that ground. A log lies where its
+        centre's ground is, so on a slope one end can sink into the hill."""
+        index = circles[:, 3].astype(int)
+        return self.z[index] + self.height[index] - np.asarray(ground, float)
+
     def footprint_circles(self, min_height: float = 0.0) -> np.ndarray:
         """(M, 4) circles x, y, radius, obstacle index covering each footprint (logs as a chain)."""
         keep = self.height > min_height
