@@ -13,9 +13,10 @@ JACKAL = load_robot("jackal")
 HUSKY = load_robot("husky")
 
 
-def cast(odom_T_lidar, boxes=(), ramp=None, beams=16, azimuth_step_deg=0.5, max_range=30.0):
+def cast(odom_T_lidar, boxes=(), ramp=None, domes=(), beams=16, azimuth_step_deg=0.5, max_range=30.0):
     """(N, 3) lidar-frame returns of a 16-beam +-15 degree scanner. Ground z = 0, or with
-    `ramp=(x0, angle)` z = tan(angle) (x - x0) beyond x0; boxes are (x0, x1, y0, y1, height)."""
+    `ramp=(x0, angle)` z = tan(angle) (x - x0) beyond x0; boxes are (x0, x1, y0, y1, height); domes
+    (x, y, radius, height) are the upper halves of ellipsoids standing on the ground (a rock)."""
     elevation = np.radians(np.linspace(-15.0, 15.0, beams))
     azimuth = np.radians(np.arange(0.0, 360.0, azimuth_step_deg))
     az, el = np.meshgrid(azimuth, elevation, indexing="ij")
@@ -39,6 +40,14 @@ def cast(odom_T_lidar, boxes=(), ramp=None, beams=16, azimuth_step_deg=0.5, max_
             near = np.minimum(lo, hi).max(1)
             far = np.maximum(lo, hi).min(1)
             hit = (far >= np.maximum(near, 0.0)) & (near > 0)
+            t = np.where(hit, np.minimum(t, near), t)
+        for cx, cy, radius, height in domes:  # a sphere after scaling z by radius / height
+            scale = np.array([1.0, 1.0, radius / height])
+            oc, ds = (o - np.array([cx, cy, 0.0])) * scale, d * scale
+            a, b, c = (ds * ds).sum(1), 2.0 * (ds @ oc), oc @ oc - radius * radius
+            disc = b * b - 4.0 * a * c
+            near = (-b - np.sqrt(np.maximum(disc, 0.0))) / (2.0 * a)
+            hit = (disc >= 0) & (near > 0) & (o[2] + near * d[:, 2] >= 0.0)
             t = np.where(hit, np.minimum(t, near), t)
     keep = t <= max_range
     return (local[keep] * t[keep, None]).astype(np.float32)
@@ -104,6 +113,23 @@ def test_a_box_wider_than_the_obstacle_radius_stays_lethal_at_its_rim():
     assert face.sum() > 30 and (cost[face] == 100).all()
     assert (cost[seen_rim] == 100).mean() > 0.85  # the others saw only the top, no drop beside it
     assert not ((cost == 100) & ~dilate(box)).any()
+
+
+def test_a_wide_smooth_rock_is_lethal_where_it_stands_above_the_ground_clearance():
+    # A rock of the off-road world: 1.72 m across and 0.6 m tall, a half ellipsoid. Its flanks are
+    # smooth (no step between neighbouring cells near the top, a slope under the limit), yet a
+    # Jackal (0.065 m clearance) cannot drive onto it: it is narrower than the opening square.
+    rock = (3.5, 0.3, 0.86, 0.6)
+    poses = [(0.8, 0.3, 0.0), (1.8, 0.3, 0.0), (6.2, 0.3, math.pi), (3.5, -2.7, math.pi / 2), (3.5, 3.3, -math.pi / 2)]
+    costmap = scan_from(Costmap(CostmapConfig(), robot=JACKAL), JACKAL, poses, domes=[rock])
+    cost = costmap.layer("elevation")
+    cx, cy = costmap.window.geometry.cell_centres()
+    rho = np.hypot(cx - rock[0], cy - rock[1])
+    above_clearance = rho < rock[2] * math.sqrt(1.0 - (JACKAL.limits.ground_clearance / rock[3]) ** 2) - 0.1
+    seen = above_clearance & (cost >= 0)
+    assert seen.sum() > 0.8 * above_clearance.sum()
+    assert (cost[seen] == 100).mean() > 0.95
+    assert not ((cost == 100) & (rho > rock[2] + 0.25)).any()  # the ground round it stays passable
 
 
 @pytest.mark.parametrize("angle", [0.2, 0.45])

@@ -11,7 +11,9 @@ mean height over a 3x3 neighbour's, less the ground plane's rise between them, s
 steps (rims, ledges, cliffs); (b) the top-hat: its mean over the morphological opening of the
 means with an `obstacle_radius` square (planes and valleys pass an opening unchanged, anything
 narrower than the square is removed, so a box is a step over its whole footprint, its top
-included); (c) the height range of its own points less the LiDAR noise (a face inside the cell).
+included), taken of the heights less their trend plane so that heights rising into cells without
+data do not sink the opening there; (c) the height range of its own points less the LiDAR noise (a
+face inside the cell).
 The ground plane comes from the opened heights, so a box edge in the window does not tilt it.
 Each term is value / critical, clipped at 1; the cost is their weighted sum x 99, and a slope or
 step at its critical value is lethal. Cells without returns stay unknown.
@@ -200,6 +202,14 @@ class _Neighbourhoods:
         return a, b, residual
 
 
+    def level(self, z: np.ndarray) -> np.ndarray:
+        """The least-squares plane of each window evaluated at the window's own centre cell."""
+        r, w = self.radius, self.w
+        mz = _box(w * z, r) * self.inv
+        a, b, _ = self.fit(z)
+        return mz + a * (self.x - self.mx) + b * (self.y - self.my)
+
+
 def _robust_fit(near: _Neighbourhoods, wide: _Neighbourhoods, resolution: float, z, spread=None):
     """The near window's plane, or the wider window's where the near one's cells lie on a line
     (a LiDAR ring): across the ring the near window knows nothing."""
@@ -224,7 +234,7 @@ def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius
     roughness = np.sqrt(np.clip(np.where(known, residual, 0.0), 0.0, None)) / np.sqrt(1.0 + gradient * gradient)
     # The ground under obstacles: the opening removes what is narrower than the obstacle square and
     # keeps planes, so its plane is the ground's slope, not tilted by a box edge in the window.
-    ground = np.where(known, _opening(m, known, obstacle_radius), 0.0).astype(np.float32) if obstacle_radius > 0 else m
+    ground = _ground(m, known, resolution, obstacle_radius) if obstacle_radius > 0 else m
     ga, gb, _ = wide.fit(ground)
     ga, gb = _gentlest_neighbour(np.where(known, ga, 0.0), np.where(known, gb, 0.0), known)
     spread = np.where(known, zmax - zmin, 0.0)
@@ -243,6 +253,17 @@ def _gentlest_neighbour(a: np.ndarray, b: np.ndarray, known: np.ndarray):
         scale = np.where(magnitude > 0, least / magnitude, 0.0)
     scale = np.where(known, scale, 0.0).astype(np.float32)
     return a * scale, b * scale
+
+
+def _ground(m: np.ndarray, known: np.ndarray, resolution: float, radius: int) -> np.ndarray:
+    """The ground under obstacles narrower than the (2 radius + 1) square: the opening of the
+    heights less their trend (the plane of a window twice as wide, fitted at each cell), plus the
+    trend. An opening alone sinks where heights rise into cells without data (the top edge of a
+    slope at the window's edge or in a LiDAR shadow: only the lower side is in the square), which
+    reads as a step there; a trend plane follows the slope to the edge, so its residual does not."""
+    trend = _Neighbourhoods(known, resolution, 2 * radius).level(m)
+    trend = np.where(known, trend, 0.0).astype(np.float32)
+    return np.where(known, trend + _opening(m - trend, known, radius), 0.0).astype(np.float32)
 
 
 def _opening(heights: np.ndarray, known: np.ndarray, radius: int) -> np.ndarray:
