@@ -17,6 +17,7 @@ from ganav_core.planner import (
     SearchConfig,
     prepare_grid,
 )
+from ganav_core.planner.recovery import Recovery, RecoveryConfig
 from ganav_core.robots import load_robot
 
 JACKAL = load_robot("jackal")
@@ -161,12 +162,16 @@ def test_a_footprint_already_on_lethal_cells_may_back_off_but_not_approach():
     x0 = 0.30
     assert pgrid.cells_under(x0, 0.0, 0.0).any()
     cmd = ctrl.command(pgrid, (x0, 0.0, -math.pi / 2 + 0.5), (0.0, 0.0), path, (0.1, -4.0))
-    assert cmd.status in (ControllerStatus.DRIVING, ControllerStatus.ROTATING)
     vs, ws = ctrl.window(0.0, 0.0, None)
     roll = ctrl.rollout(x0, 0.0, -math.pi / 2 + 0.5, 0.0, 0.0, vs, ws, ctrl.fine_steps(pgrid))
-    best = int(np.argmin(np.hypot(vs - cmd.v, ws - cmd.w)))
-    if cmd.status == ControllerStatus.DRIVING:
-        assert roll.x[best].max() <= x0 + 1e-3  # never closer to the wall
+    # Every forward arc here either approaches the wall or scores below standing still, so the
+    # controller says BLOCKED (the recovery's back-up gets it off) rather than "driving" at zero.
+    assert cmd.status == ControllerStatus.BLOCKED and (cmd.v, cmd.w) == (0.0, 0.0)
+    away = (roll.x.max(axis=1) <= x0 + 1e-3) & ((np.abs(vs) > 1e-3) | (np.abs(ws) > 1e-3))
+    assert 0 < cmd.valid_samples <= int(away.sum()) + 1  # only arcs that never close in (and standing still)
+    recovery = Recovery(RecoveryConfig(), JACKAL)
+    assert recovery.backup_clear(pgrid, (x0, 0.0, 0.0), 0.3)  # straight back, off the wall
+    assert not recovery.backup_clear(pgrid, (x0, 0.0, math.pi), 0.3)  # backing into it
 
 
 def navigator(timeout=0.5):

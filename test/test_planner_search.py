@@ -368,3 +368,38 @@ def test_a_walkway_that_leads_far_out_of_the_way_is_cut_across():
     plan = plan_path(prepare_grid(grid, config, JACKAL), (-8.0, -7.5), (8.0, -7.5), config)
     assert plan.ok and plan.length < 20.0
     assert _share_on(grid, plan.path, 20) >= 0.8
+
+
+def _two_routes(north_cost: int, south_cost: int) -> CostGrid:
+    """10 m x 10 m: a wall across the straight line start -> goal, open round both ends; the
+    north half (y >= 0) costs north_cost, the south half south_cost."""
+    grid = open_grid()
+    grid.data[50:, :] = north_cost
+    grid.data[:50, :] = south_cost
+    grid.data[10:90, 45:55] = 100  # wall x -0.5 .. 0.5, y -4 .. 4
+    return grid
+
+
+def _side(plan) -> str:
+    mid = plan.path[np.argmin(np.abs(plan.path[:, 0]))]
+    return "north" if mid[1] > 0 else "south"
+
+
+def test_a_replan_keeps_the_route_being_driven_unless_another_is_clearly_cheaper():
+    config = SearchConfig()  # path_bias 0.2
+    start, goal = (-4.0, 0.05), (4.0, 0.05)
+    driven = plan_path(prepare_grid(_two_routes(10, 30), config, JACKAL), start, goal, config)
+    assert driven.ok and _side(driven) == "north"
+    # The south becomes ~15 % cheaper (traversal 1.7 against 2.0 per metre): alone it wins...
+    slightly = prepare_grid(_two_routes(20, 14), config, JACKAL)
+    assert _side(plan_path(slightly, start, goal, config)) == "south"
+    assert _side(plan_path(slightly, start, goal, replace(config, path_bias=0.0), driven.path)) == "south"
+    # ...but not against the route being driven, priced 20 % lower.
+    assert _side(plan_path(slightly, start, goal, config, driven.path)) == "north"
+    # Half the price (1.0 against 2.0 per metre) is clearly cheaper: the replan switches.
+    clearly = prepare_grid(_two_routes(20, 0), config, JACKAL)
+    assert _side(plan_path(clearly, start, goal, config, driven.path)) == "south"
+    # A blocked route is left at once, however it was priced.
+    cut = _two_routes(20, 14)
+    cut.data[50:, 45:55] = 100
+    assert _side(plan_path(prepare_grid(cut, config, JACKAL), start, goal, config, driven.path)) == "south"

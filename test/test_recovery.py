@@ -136,6 +136,58 @@ def test_a_blocked_backup_and_spin_are_skipped_not_driven():
     assert max(math.hypot(x, y) for x, y, _ in poses) < 0.05
 
 
+def test_a_robot_swinging_between_two_plans_trips_the_slow_progress_checker():
+    # Back and forth over 0.6 m every 3 s: Nav2's checker (0.5 m in 10 s) is satisfied for ever,
+    # the slow one (2 m in 30 s) fires after 30 s.
+    def first_recovery(**config):
+        recovery = jackal_navigator(**config).recovery
+        for k in range(900):
+            t = k * 0.1
+            x = 0.6 * abs(((t / 3.0) % 2.0) - 1.0)
+            if recovery.watch(False, (x, 0.0, 0.0), t):
+                return t
+        return None
+
+    assert first_recovery() == pytest.approx(30.0, abs=0.15)
+    assert first_recovery(slow_progress_time=600.0) is None
+    # A robot that keeps moving on is never stopped, however winding its way.
+    recovery = jackal_navigator().recovery
+    assert not any(recovery.watch(False, (0.3 * k * 0.1, 0.5 * math.sin(k * 0.1), 0.0), k * 0.1) for k in range(900))
+
+
+def test_where_the_robot_stalled_is_kept_off_so_the_next_plan_takes_another_gap():
+    # A wall across the way with a tight gap on the straight line (0.9 m: 0.45 m clearance at its
+    # centre) and a wide one (1.5 m) 3 m aside. The robot, frozen, makes no progress through the
+    # tight gap; after the first recovery the search keeps off it and plans through the wide one.
+    wall = grid_with((1.0, 1.2, -6.0, -0.45), (1.0, 1.2, 0.45, 2.5), (1.0, 1.2, 4.0, 6.0))
+    nav = jackal_navigator()
+    nav.set_goal(3.0, 0.0, 0.0)
+    nav.set_costmap(wall, 0.0)
+    nav.set_odometry(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    through_tight = nav.replan(0.0)
+    assert through_tight.ok and np.abs(through_tight.path[:, 1]).max() < 0.3
+    drive(nav, wall, (0.0, 0.0, 0.0), 10.5, frozen=True)
+    assert nav.recovery.total == 1 and len(nav.avoid) == 1
+    ax, ay = nav.avoid[0]
+    assert 0.9 <= ax <= 1.3 and abs(ay) < 0.2  # the tight gap
+    detour = nav.replan(10.5)
+    assert detour.ok and detour.path[:, 1].max() > 2.5  # through the wide gap
+    # Where the kept-off spot is the only way, the search forgets it rather than find no path.
+    only_tight = grid_with((1.0, 1.2, -2.0, -0.45), (1.0, 1.2, 0.45, 2.0), (1.0, 5.0, 1.8, 2.0),
+                           (1.0, 5.0, -2.0, -1.8), (4.8, 5.0, -2.0, 2.0))  # the goal's room: one way in
+    nav.set_costmap(only_tight, 10.6)
+    back = nav.replan(10.6)
+    assert back.ok and np.abs(back.path[:, 1]).max() < 0.3 and nav.avoid == []
+    nav.avoid = [(1.1, 0.0)]
+    nav.set_goal(3.0, 1.0, 11.0)  # a new goal forgets them
+    assert nav.avoid == []
+    # A stall in the open (no tight spot ahead) remembers nothing.
+    open_nav = jackal_navigator()
+    open_nav.set_goal(3.0, 0.0, 0.0)
+    drive(open_nav, grid_with(), (0.0, 0.0, 0.0), 10.5, frozen=True)
+    assert open_nav.recovery.total == 1 and open_nav.avoid == []
+
+
 def test_recovery_config_names_a_bad_behaviour():
     from ganav_core.errors import ConfigError
 

@@ -231,5 +231,7 @@ class DwaController:
                  + cfg.speed_weight * vs / max(self.v_max, 1e-6))
         score = np.where(valid, score, -np.inf)
         best = int(np.argmax(score))
+        if not moving[best]:  # every motion scores below standing still: it would stand there for good
+            return Command(0.0, 0.0, ControllerStatus.BLOCKED, n_valid, len(vs), heading_error)
         v_cmd, w_cmd = self._limited(v, w, float(vs[best]), float(ws[best]))
         return Command(v_cmd, w_cmd, ControllerStatus.DRIVING, n_valid, len(vs), heading_error)

@@ -27,7 +27,7 @@ from .config import PlannerConfig
 from .costs import PlanningGrid, prepare_grid
 from .dwa import DwaController
 from .recovery import Recovery
-from .search import Plan, plan_path
+from .search import Plan, narrowest_point, plan_path
 from .states import ControllerStatus, NavigatorState
 
 MOVING = (NavigatorState.DRIVING, NavigatorState.ROTATING, NavigatorState.RECOVERING)
@@ -106,6 +106,7 @@ class Navigator:
         self.goal_reached = False
         self.cancelled_goal: tuple[float, float] | None = None  # the last goal dropped by cancel_goal
         self.plan: Plan | None = None
+        self.avoid: list[tuple[float, float]] = []  # spots the robot stalled at, kept off for this goal
         self.last_replan_s = 0.0  # seconds the last replan took (wall clock)
 
     # -- inputs ---------------------------------------------------------------------------------
@@ -124,7 +125,7 @@ class Navigator:
         if previous is not None and math.hypot(x - previous[0], y - previous[1]) < SAME_GOAL:
             return False
         self.goal, self.goal_reached, self.plan = (float(x), float(y)), False, None
-        self.cancelled_goal = None
+        self.cancelled_goal, self.avoid = None, []
         self.controller.reset()
         self.recovery.reset()
         return True
@@ -134,7 +135,7 @@ class Navigator:
         if self.goal is None:
             return False
         self.cancelled_goal, self.goal = self.goal, None
-        self.goal_reached, self.plan = False, None
+        self.goal_reached, self.plan, self.avoid = False, None, []
         self.controller.reset()
         self.recovery.reset()
         return True
@@ -171,7 +172,12 @@ class Navigator:
             return None
         start = time.perf_counter()
         pgrid = self.planning_grid()
-        plan = plan_path(pgrid, self.pose[:2], self.goal, self.config.search)
+        previous = self.plan.path if self.plan is not None and self.plan.ok else None
+        plan = plan_path(pgrid, self.pose[:2], self.goal, self.config.search, previous, self.avoid,
+                         self.config.recovery.avoid_radius)
+        if not plan.ok and self.avoid:  # the spots kept off were the only way: forget them, try them again
+            self.avoid = []
+            plan = plan_path(pgrid, self.pose[:2], self.goal, self.config.search, previous)
         self.last_replan_s = time.perf_counter() - start
         self.plan = plan
         return plan
@@ -198,6 +204,7 @@ class Navigator:
         if cmd.state in TRYING:
             stalled = cmd.state in (NavigatorState.BLOCKED, NavigatorState.NO_PATH)
             if self.recovery.watch(stalled, self.pose, now):
+                self._remember_stall()
                 return self._recover(now)
             if self.recovery.exhausted:
                 return self._gave_up()
@@ -219,6 +226,16 @@ class Navigator:
             return NavCommand(0.0, 0.0, NavigatorState.GOAL_REACHED, "at the nearest free cell to the blocked goal")
         detail = f"{cmd.valid_samples}/{cmd.samples} rollouts safe" if cmd.samples else ""
         return NavCommand(cmd.v, cmd.w, NavigatorState(cmd.status), detail)
+
+    def _remember_stall(self) -> None:
+        """Where the robot did not get through (the plan's narrowest point just ahead) is kept off
+        by later searches, for this goal: the replan after the recovery tries another way."""
+        cfg = self.config.recovery
+        if cfg.avoid_spots <= 0 or self.plan is None or not self.plan.ok:
+            return
+        spot = narrowest_point(self.planning_grid(), self.plan.path, self.pose[:2], cfg.avoid_lookahead)
+        if spot is not None:
+            self.avoid = (self.avoid + [spot])[-cfg.avoid_spots:]
 
     def _recover(self, now: float) -> NavCommand:
         toward = 0.0

@@ -5,8 +5,9 @@
     step = recovery.step(pgrid, pose, now)  # while recovery.active: a RecoveryStep (v, w, clear radius, detail)
 
 A progress checker (Nav2's SimpleProgressChecker: the robot must move `progress_radius` within
-`progress_time`) watches the robot while it tries to drive; no path, or every rollout blocked, for
-`stalled_time` counts as no progress too. Then one behaviour runs, in turn (Nav2's RoundRobin):
+`progress_time`) and a slower one (`slow_progress_radius` within `slow_progress_time`, which a robot
+swinging between two plans fails) watch the robot while it tries to drive; no path, or every rollout
+blocked, for `stalled_time` counts as no progress too. Then one behaviour runs, in turn (Nav2's RoundRobin):
 clear the costmap except round the robot, back up (its footprint checked against the costmap behind
 it), spin in place (checked the same way), wait. A behaviour that cannot run safely is skipped (not
 counted) and the next one starts at once. After each one the caller replans. `max_attempts`
@@ -18,6 +19,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
+
+import numpy as np
 
 from ..errors import ConfigError
 from ..robots import RobotProfile
@@ -35,6 +38,17 @@ class RecoveryConfig:
     enabled: bool = True
     progress_radius: float = field(default=0.5, metadata={"min": 0.01, "max": 10.0})  # m (Nav2: 0.5)
     progress_time: float = field(default=10.0, metadata={"min": 0.5, "max": 600.0})  # s (Nav2: 10)
+    # A second, slower check: the robot must also get slow_progress_radius from where it was within
+    # slow_progress_time. A robot swinging back and forth over more than progress_radius between
+    # two plans keeps Nav2's checker happy for ever; it never gets this far.
+    slow_progress_radius: float = field(default=2.0, metadata={"min": 0.01, "max": 100.0})  # m
+    slow_progress_time: float = field(default=30.0, metadata={"min": 0.5, "max": 6000.0})  # s
+    # When a recovery starts, the narrowest point of the path within avoid_lookahead m ahead (where the
+    # robot did not get through) is kept off by the search, a disc of avoid_radius, for the rest of the
+    # goal; the newest avoid_spots are kept. avoid_spots 0 turns it off.
+    avoid_radius: float = field(default=0.3, metadata={"min": 0.0, "max": 5.0})  # m
+    avoid_lookahead: float = field(default=2.0, metadata={"min": 0.0, "max": 20.0})  # m
+    avoid_spots: int = field(default=10, metadata={"min": 0, "max": 1000})
     # No path or every rollout blocked for this long counts as no progress at once.
     stalled_time: float = field(default=2.0, metadata={"min": 0.1, "max": 600.0})  # s
     behaviours: tuple[str, ...] = BEHAVIOURS  # run in turn, one per recovery
@@ -92,6 +106,7 @@ class Recovery:
         self.backup_distance = (2.0 * profile.footprint_half_x if config.backup_distance is None
                                 else config.backup_distance)
         self.progress = ProgressChecker(config.progress_radius, config.progress_time)
+        self.slow_progress = ProgressChecker(config.slow_progress_radius, config.slow_progress_time)
         self.attempts = 0
         self.total = 0  # behaviours started since the goal was set
         self.exhausted = False
@@ -110,12 +125,14 @@ class Recovery:
     def reset(self) -> None:
         """A new goal: everything starts again."""
         self.progress.reset()
+        self.slow_progress.reset()
         self.attempts, self.total, self.exhausted, self.history, self._turn = 0, 0, False, [], 0
         self._stalled_since = self._episode_start = self._behaviour = self._start = None
 
     def pause(self) -> None:
         """Inputs stale or missing: the robot is stopped on purpose, so that is not lack of progress."""
         self.progress.reset()
+        self.slow_progress.reset()
         self._stalled_since = None
 
     def watch(self, stalled: bool, pose, now: float) -> bool:
@@ -127,7 +144,7 @@ class Recovery:
         if self._episode_start is not None and \
                 math.hypot(x - self._episode_start[0], y - self._episode_start[1]) >= self.config.reset_distance:
             self.attempts, self.history, self._episode_start, self._turn = 0, [], None, 0
-        progressing = self.progress.check(x, y, now)
+        progressing = self.progress.check(x, y, now) & self.slow_progress.check(x, y, now)
         self._stalled_since = (self._stalled_since if self._stalled_since is not None else now) if stalled else None
         long_stalled = self._stalled_since is not None and now - self._stalled_since >= self.config.stalled_time
         if progressing and not long_stalled:
@@ -153,6 +170,7 @@ class Recovery:
         self.history.append(what)
         self._behaviour = self._start = None
         self.progress.reset()
+        self.slow_progress.reset()
         self._stalled_since = None
 
     def step(self, pgrid: PlanningGrid | None, pose, now: float, toward: float = 0.0) -> RecoveryStep:
@@ -220,15 +238,23 @@ class Recovery:
         return RecoveryStep(0.0, self._spin_direction * self.w_max,
                             f"{n}: spinning {math.degrees(turned):.0f}/{math.degrees(cfg.spin_angle):.0f} degrees")
 
-    # Checked as the controller does (PlanningGrid.checks_at): padded, or as it is where the padding already overlaps.
+    # Checked with the footprint as it is, without the padding: a recovery behaviour is how a robot
+    # gets out of a spot tighter than its margin, which the padding exists to keep it out of.
+    # Lethal cells it already overlaps are left out, as in the controller (PlanningGrid.checks_at).
     def backup_clear(self, pgrid: PlanningGrid | None, pose, distance: float) -> bool:
         if pgrid is None:
             return False
-        check, lethal = pgrid.checks_at(pose)
+        check, lethal = pgrid.unpadded().checks_at(pose)
+        if lethal is not None:  # cells already under the footprint: never back towards them
+            rows, cols = np.nonzero(check.lethal & ~lethal)
+            cx, cy = check.grid.cell_to_world(rows, cols)
+            x, y, yaw = pose
+            if np.any((cx - x) * math.cos(yaw) + (cy - y) * math.sin(yaw) < 0.0):
+                return False
         return not check.reverse_collides(pose, distance, lethal)
 
     def spin_clear(self, pgrid: PlanningGrid | None, pose, angle: float) -> bool:
         if pgrid is None:
             return False
-        check, lethal = pgrid.checks_at(pose)
+        check, lethal = pgrid.unpadded().checks_at(pose)
         return not check.spin_collides(pose, angle, lethal)

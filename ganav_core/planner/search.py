@@ -16,7 +16,9 @@ from the nearest free cell. No path is a result (`Plan.status`), not an exceptio
 `plan_path` then checks the first `footprint_check_distance` metres of the smoothed path with the
 robot's oriented footprint, heading along the path: where the footprint meets a lethal cell (a gap
 the centre line clears but the robot does not fit through at that heading) the spot is blocked for
-the search and the search runs again, at most `footprint_check_passes` more times.
+the search and the search runs again, at most `footprint_check_passes` more times. Given the path
+being driven, the search prices its cells `path_bias` lower (`keep_to`), so a replan switches
+routes only for a clearly cheaper one.
 """
 from __future__ import annotations
 
@@ -133,9 +135,15 @@ def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray
     return int(rr[best]), int(cc[best])
 
 
-def plan_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) -> Plan:
+def plan_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig, previous: np.ndarray | None = None,
+              avoid=(), avoid_radius: float = 0.0) -> Plan:
     """The least-cost path from the robot's position to the goal (both world x, y in the grid frame),
-    re-searched round spots where the footprint does not fit along it."""
+    re-searched round spots where the footprint does not fit along it. With `previous` (the path
+    being driven) the search prefers it: see `keep_to`; `avoid` spots are kept off by `avoid_radius`."""
+    if previous is not None:
+        pgrid = keep_to(pgrid, previous, start_xy, config.path_bias)
+    if len(avoid) and avoid_radius > 0:
+        pgrid = keep_off(pgrid, avoid, avoid_radius)
     plan = search_path(pgrid, start_xy, goal_xy, config)
     for _ in range(config.footprint_check_passes):
         if not plan.ok or config.footprint_check_distance <= 0:
@@ -174,24 +182,73 @@ def first_misfit(pgrid: PlanningGrid, path: np.ndarray, distance: float) -> tupl
     return float(x), float(y)
 
 
-def keep_off(pgrid: PlanningGrid, spot: tuple[float, float]) -> PlanningGrid:
-    """A copy of the planning grid with the cells round `spot` (within the circumscribed less the
-    inscribed radius, at least a cell) blocked for the search; its lethal cells are unchanged."""
+def keep_to(pgrid: PlanningGrid, path: np.ndarray, start_xy, bias: float) -> PlanningGrid:
+    """A copy of the planning grid whose cells along `path` ahead of the robot (and their 8
+    neighbours) cost (1 - bias) times as much to cross: plan hysteresis. A route the robot is on is
+    left only for one that is at least that much cheaper, so two near-equal routes (the view of one
+    changing its price as the robot turns) do not swap at every replan. Blocked cells stay blocked."""
+    path = np.asarray(path, float)
+    if bias <= 0 or len(path) < 2:
+        return pgrid
+    here = int(np.argmin(np.hypot(path[:, 0] - start_xy[0], path[:, 1] - start_xy[1])))
+    row, col = pgrid.grid.world_to_cell(path[here:, 0], path[here:, 1])
+    inside = pgrid.grid.inside(row, col)
+    if not inside.any():
+        return pgrid
+    along = np.zeros(pgrid.shape, np.uint8)
+    along[np.asarray(row)[inside].astype(np.int64), np.asarray(col)[inside].astype(np.int64)] = 1
+    along = cv2.dilate(along, np.ones((3, 3), np.uint8)).astype(bool)
+    traversal = pgrid.traversal.copy()
+    traversal[along] *= 1.0 - bias  # inf stays inf
+    return replace(pgrid, traversal=traversal)
+
+
+def keep_off(pgrid: PlanningGrid, spots, radius: float | None = None) -> PlanningGrid:
+    """A copy of the planning grid with the cells round each of `spots` ((x, y) world points, or
+    one point) within `radius` (default: the circumscribed less the inscribed radius; at least a
+    cell) blocked for the search; its lethal cells are unchanged."""
     res = pgrid.resolution
-    radius = max(pgrid.footprint.circumscribed - min(pgrid.half_x, pgrid.half_y), res)
-    row, col = pgrid.grid.world_to_cell(*spot)
-    disc = np.zeros(pgrid.shape, np.uint8)
+    if radius is None:
+        radius = pgrid.footprint.circumscribed - min(pgrid.half_x, pgrid.half_y)
+    radius = max(float(radius), res)
+    spots = np.asarray(spots, float).reshape(-1, 2)
     kernel = disk_kernel(radius / res)
     k = kernel.shape[0] // 2
-    r0, c0 = int(row) - k, int(col) - k
     rows, cols = pgrid.shape
-    rs, re, cs, ce = max(r0, 0), min(r0 + 2 * k + 1, rows), max(c0, 0), min(c0 + 2 * k + 1, cols)
-    if rs < re and cs < ce:
-        disc[rs:re, cs:ce] = kernel[rs - r0:re - r0, cs - c0:ce - c0]
+    disc = np.zeros(pgrid.shape, np.uint8)
+    for x, y in spots:  # a handful of spots, each a window copy
+        row, col = pgrid.grid.world_to_cell(x, y)
+        r0, c0 = int(row) - k, int(col) - k
+        rs, re, cs, ce = max(r0, 0), min(r0 + 2 * k + 1, rows), max(c0, 0), min(c0 + 2 * k + 1, cols)
+        if rs < re and cs < ce:
+            disc[rs:re, cs:ce] |= kernel[rs - r0:re - r0, cs - c0:ce - c0]
+    if not disc.any():
+        return pgrid
     blocked = pgrid.blocked | disc.astype(bool)
     traversal = pgrid.traversal.copy()
     traversal[blocked] = np.inf
     return replace(pgrid, blocked=blocked, traversal=traversal)
+
+
+def narrowest_point(pgrid: PlanningGrid, path: np.ndarray, start_xy, lookahead: float) -> tuple[float, float] | None:
+    """The point of the path within `lookahead` m ahead of the robot (beyond its own footprint) with
+    the least clearance, when that is a tight spot (clearance at most the footprint's circumscribed
+    radius + 0.2 m); None otherwise."""
+    path = np.asarray(path, float)
+    if len(path) < 2:
+        return None
+    here = int(np.argmin(np.hypot(path[:, 0] - start_xy[0], path[:, 1] - start_xy[1])))
+    ahead = path[here:]
+    along = arc_lengths(ahead)
+    index = np.flatnonzero((along > pgrid.footprint.circumscribed) & (along <= lookahead))
+    if index.size == 0:
+        return None
+    row, col, inside = pgrid.lookup(ahead[index, 0], ahead[index, 1])
+    clearance = np.where(inside, pgrid.clearance[row, col], np.inf)
+    best = int(np.argmin(clearance))
+    if clearance[best] > pgrid.footprint.circumscribed + 0.2:
+        return None
+    return float(ahead[index[best], 0]), float(ahead[index[best], 1])
 
 
 def search_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) -> Plan:
