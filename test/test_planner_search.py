@@ -386,7 +386,7 @@ def _side(plan) -> str:
 
 
 def test_a_replan_keeps_the_route_being_driven_unless_another_is_clearly_cheaper():
-    config = SearchConfig()  # path_bias 0.2
+    config = SearchConfig(path_bias=0.2)  # off by default (see docs/planner.md)
     start, goal = (-4.0, 0.05), (4.0, 0.05)
     driven = plan_path(prepare_grid(_two_routes(10, 30), config, JACKAL), start, goal, config)
     assert driven.ok and _side(driven) == "north"

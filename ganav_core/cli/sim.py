@@ -1,4 +1,5 @@
-"""`ganav sim dataset|preview`: synthetic training data in the RUGD layout, and documentation pictures."""
+"""`ganav sim dataset|preview|routes`: synthetic training data in the RUGD layout, documentation
+pictures, and whether a world is passable for a robot at all."""
 from __future__ import annotations
 
 import json
@@ -30,6 +31,45 @@ def register(sub) -> None:
     p.add_argument("--distance", type=float, help="metres along the expert route for the frame "
                    "(default: the view showing the most water)")
     p.set_defaults(func=_preview)
+
+    p = sim_sub.add_parser("routes", help="whether each world has a route from start to goal for the robot, by the "
+                                          "stack's own terrain and obstacle rules, with the whole world known")
+    p.add_argument("--scenario", action="append", choices=SCENARIOS,
+                   help="this scenario (repeatable); default: all four")
+    p.add_argument("--seeds", type=int, nargs=2, default=(1, 10), metavar=("FIRST", "LAST"),
+                   help="world seeds, inclusive (default 1 10: the navigation table's)")
+    p.add_argument("--robot", default="jackal", help="robot name (params/robots) or robot file")
+    p.add_argument("--json", metavar="FILE", help="also write the checks as JSON")
+    p.set_defaults(func=_routes)
+
+
+def _routes(args) -> int:
+    from dataclasses import asdict
+    from pathlib import Path
+
+    from ..errors import GanavError
+    from ..nav_bench.routes import full_knowledge_route
+    from ..sim.scenarios import make_world
+    from ..sim.world import SCENARIOS
+
+    first, last = args.seeds
+    if first < 0 or last < first:
+        raise GanavError(f"--seeds: want 0 <= FIRST <= LAST, got {first} {last}")
+    rows = []
+    for scenario in args.scenario or SCENARIOS:
+        found = 0
+        for seed in range(first, last + 1):
+            check = full_knowledge_route(make_world(scenario, seed), args.robot)
+            found += check.exists
+            route = f"route {check.length_m:.1f} m" if check.exists else "no route"
+            print(f"{scenario} seed {seed}: {route} (straight {check.straight_m:.1f} m); terrain too steep or stepped "
+                  f"{100 * check.terrain_lethal:.1f} %, blocked {100 * check.blocked:.1f} % of the world", flush=True)
+            rows.append({"scenario": scenario, "seed": seed, **asdict(check)})
+        print(f"{scenario}: {found} of {last - first + 1} worlds have a route for {args.robot}")
+    if args.json:
+        Path(args.json).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.json).write_text(json.dumps({"robot": args.robot, "worlds": rows}, indent=1, allow_nan=True))
+    return 0
 
 
 def _dataset(args) -> int:

@@ -46,7 +46,7 @@ class SearchConfig:
     footprint_check_passes: int = field(default=3, metadata={"min": 0, "max": 20})
     # Plan hysteresis: the cells along the path being driven cost (1 - path_bias) x as much in the
     # next replan, so another route replaces it only when at least that much cheaper. 0 turns it off.
-    path_bias: float = field(default=0.2, metadata={"min": 0.0, "max": 0.9})
+    path_bias: float = field(default=0.0, metadata={"min": 0.0, "max": 0.9})
     # A goal in a lethal or inflated cell moves to the nearest free reachable cell within this radius.
     goal_snap_radius: float = field(default=1.0, metadata=_NON_NEGATIVE)
     # A robot inside blocked cells starts its path from the nearest free cell within this radius.

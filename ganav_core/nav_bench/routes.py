@@ -1,0 +1,96 @@
+"""Is a world passable for a robot by the stack's own rules, with the whole world known?
+
+    check = full_knowledge_route(make_world("off_road", 3), "jackal")
+    check.exists, check.length_m            # False, nan: no way from start to goal at all
+
+The costmap's terrain rules applied to the world's true height map (cell means at the costmap's
+resolution, the robot file's slope / step limits and the costmap's obstacle opening), the obstacles
+the chassis cannot pass over and the water are lethal; cells within the planner's blocking radius
+of them are blocked, as the search blocks them. A route exists when the start and the goal (each
+moved to the nearest free cell within 1 m) are connected through free cells; its length is the
+shortest such path. A trial in a world without one cannot succeed unless the robot drives over
+ground its own costmap calls impassable: the benchmark's figure for that world says so, not the
+planner.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+from skimage.graph import MCP_Geometric
+
+from ..costmap.config import TerrainCosts
+from ..costmap.elevation import terrain_terms
+from ..planner import blocking_radius, load_planner_config
+from ..planner.costs import disk_kernel
+from ..robots import load_robot, load_robot_section
+from ..sim.robot import solid_circles
+from ..sim.world import WATER, World
+
+
+@dataclass(frozen=True)
+class RouteCheck:
+    exists: bool
+    length_m: float  # shortest route through free cells; nan without one
+    straight_m: float  # start to goal
+    terrain_lethal: float  # share of the world's cells too steep or stepped for the robot
+    blocked: float  # share of cells blocked (lethal or within the blocking radius)
+
+
+def _nearest_free(free: np.ndarray, cell: tuple[int, int], radius: int) -> tuple[int, int] | None:
+    r0, c0 = max(cell[0] - radius, 0), max(cell[1] - radius, 0)
+    rows, cols = np.nonzero(free[r0:cell[0] + radius + 1, c0:cell[1] + radius + 1])
+    if rows.size == 0:
+        return None
+    k = int(np.argmin((rows + r0 - cell[0]) ** 2 + (cols + c0 - cell[1]) ** 2))
+    return int(rows[k] + r0), int(cols[k] + c0)
+
+
+def full_knowledge_route(world: World, robot: str = "jackal", resolution: float = 0.1,
+                         obstacle_radius: float = 0.9, neighbourhood: int = 1) -> RouteCheck:
+    """The route check for one world and robot (name or robot file); radii as in params/costmap.yaml."""
+    profile = load_robot(robot)
+    terrain = load_robot_section(robot, TerrainCosts, "costmap")
+    radius = blocking_radius(load_planner_config(robot).search, profile)
+    x0, x1, y0, y1 = world.extent
+    cols, rows = int(round((x1 - x0) / resolution)), int(round((y1 - y0) / resolution))
+    x = x0 + (np.arange(cols) + 0.5) * resolution
+    y = y0 + (np.arange(rows) + 0.5) * resolution
+    gx, gy = np.meshgrid(x, y)
+    q = resolution / 4.0  # the mean of four samples per cell stands for the LiDAR's cell mean
+    heights = np.mean([world.height_at(gx + dx, gy + dy) for dx in (-q, q) for dy in (-q, q)], axis=0)
+    heights = heights.astype(np.float32)
+    known = np.ones((rows, cols), bool)
+    flat = np.zeros_like(heights)
+    terms = terrain_terms(np.ones_like(heights), heights, flat, heights, heights, known, resolution, terrain,
+                          neighbourhood, int(round(obstacle_radius / resolution)))
+    terrain_lethal = terms.cost >= 100
+    lethal = terrain_lethal | (world.class_at(gx, gy) == WATER)
+    for cx, cy, r, _ in solid_circles(world, profile.limits.ground_clearance):
+        c_lo, c_hi = max(int((cx - r - x0) / resolution), 0), min(int((cx + r - x0) / resolution) + 2, cols)
+        r_lo, r_hi = max(int((cy - r - y0) / resolution), 0), min(int((cy + r - y0) / resolution) + 2, rows)
+        if c_lo < c_hi and r_lo < r_hi:
+            window = np.hypot(gx[r_lo:r_hi, c_lo:c_hi] - cx, gy[r_lo:r_hi, c_lo:c_hi] - cy) <= r
+            lethal[r_lo:r_hi, c_lo:c_hi] |= window
+    blocked = cv2.dilate(lethal.astype(np.uint8), disk_kernel(radius / resolution)).astype(bool)
+    free = ~blocked
+    straight = math.hypot(world.goal.x - world.start.x, world.goal.y - world.start.y)
+
+    def cell(pose) -> tuple[int, int]:
+        return (int(np.clip((pose.y - y0) / resolution, 0, rows - 1)),
+                int(np.clip((pose.x - x0) / resolution, 0, cols - 1)))
+
+    reach = int(round(1.0 / resolution))
+    start, goal = _nearest_free(free, cell(world.start), reach), _nearest_free(free, cell(world.goal), reach)
+    length = math.nan
+    exists = False
+    if start is not None and goal is not None:
+        labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=8)[1]
+        exists = bool(labels[start] == labels[goal])
+        if exists:
+            mcp = MCP_Geometric(np.where(free, 1.0, np.inf), fully_connected=True, sampling=(resolution, resolution))
+            cumulative, _ = mcp.find_costs([start], [goal])
+            length = float(cumulative[goal])
+    return RouteCheck(exists, length, straight, float(terrain_lethal.mean()), float(blocked.mean()))
