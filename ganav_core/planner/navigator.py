@@ -10,7 +10,8 @@ Zero velocity whenever the costmap or the odometry is older than the timeout (or
 path exists, and once the goal is reached (until a new goal arrives). When progress stops (or no
 path exists for a while) the recovery behaviours run (recovery.py): a command with `clear_radius`
 > 0 asks the caller to clear the costmap beyond that radius from the robot; when they are spent
-the state is RECOVERY_FAILED (zero velocity until a new goal). Without a goal (none yet,
+the state is RECOVERY_FAILED (zero velocity until a new goal). Where a recovery started, the plan's
+narrowest point just ahead is kept off by later searches for the same goal (`avoid`). Without a goal (none yet,
 reached, cancelled) the navigator is idle: `IdleCommands` then lets a few zero commands out and
 nothing more, so a teleop or twist_mux input can drive the robot. Times are seconds on whatever
 clock the caller uses (the node uses the ROS clock, so simulated time works).
