@@ -23,11 +23,14 @@ from skimage.graph import MCP_Geometric
 
 from ..costmap.config import TerrainCosts
 from ..costmap.elevation import terrain_terms
+from ..groups import GROUP_NAMES
 from ..planner import blocking_radius, load_planner_config
 from ..planner.costs import disk_kernel
+from ..planner.search import nearest_cell
 from ..robots import load_robot, load_robot_section
 from ..sim.robot import solid_circles
 from ..sim.world import WATER, World
+from .loop import node_costmap_config
 
 
 @dataclass(frozen=True)
@@ -39,18 +42,11 @@ class RouteCheck:
     blocked: float  # share of cells blocked (lethal or within the blocking radius)
 
 
-def _nearest_free(free: np.ndarray, cell: tuple[int, int], radius: int) -> tuple[int, int] | None:
-    r0, c0 = max(cell[0] - radius, 0), max(cell[1] - radius, 0)
-    rows, cols = np.nonzero(free[r0:cell[0] + radius + 1, c0:cell[1] + radius + 1])
-    if rows.size == 0:
-        return None
-    k = int(np.argmin((rows + r0 - cell[0]) ** 2 + (cols + c0 - cell[1]) ** 2))
-    return int(rows[k] + r0), int(cols[k] + c0)
-
-
-def full_knowledge_route(world: World, robot: str = "jackal", resolution: float = 0.1,
-                         obstacle_radius: float = 0.9, neighbourhood: int = 1) -> RouteCheck:
-    """The route check for one world and robot (name or robot file); radii as in params/costmap.yaml."""
+def full_knowledge_route(world: World, robot: str = "jackal") -> RouteCheck:
+    """The route check for one world and robot (name or robot file), at the costmap node's
+    resolution, neighbourhood and obstacle radius (params/costmap.yaml)."""
+    costmap = node_costmap_config(robot, GROUP_NAMES)
+    resolution, neighbourhood, obstacle_radius = costmap.resolution, costmap.neighbourhood, costmap.obstacle_radius
     profile = load_robot(robot)
     terrain = load_robot_section(robot, TerrainCosts, "costmap")
     radius = blocking_radius(load_planner_config(robot).search, profile)
@@ -83,7 +79,7 @@ def full_knowledge_route(world: World, robot: str = "jackal", resolution: float 
                 int(np.clip((pose.x - x0) / resolution, 0, cols - 1)))
 
     reach = int(round(1.0 / resolution))
-    start, goal = _nearest_free(free, cell(world.start), reach), _nearest_free(free, cell(world.goal), reach)
+    start, goal = nearest_cell(free, cell(world.start), reach), nearest_cell(free, cell(world.goal), reach)
     length = math.nan
     exists = False
     if start is not None and goal is not None:

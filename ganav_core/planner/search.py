@@ -17,8 +17,8 @@ from the nearest free cell. No path is a result (`Plan.status`), not an exceptio
 robot's oriented footprint, heading along the path: where the footprint meets a lethal cell (a gap
 the centre line clears but the robot does not fit through at that heading) the spot is blocked for
 the search and the search runs again, at most `footprint_check_passes` more times. Given the path
-being driven, the search prices its cells `path_bias` lower (`keep_to`), so a replan switches
-routes only for a clearly cheaper one.
+being driven and `path_bias` > 0 (off by default), the search prices its cells that much lower
+(`keep_to`), so a replan switches routes only for a clearly cheaper one.
 """
 from __future__ import annotations
 
