@@ -1,4 +1,4 @@
-"""`ganav bag make|info`: record a synthetic rosbag2 MCAP bag, or summarise one."""
+"""`ganav bag make|info`: record a synthetic rosbag2 MCAP bag, or summarise one (ganav_core.bags.inspect)."""
 from __future__ import annotations
 
 import json
@@ -25,7 +25,8 @@ def register(sub) -> None:
     p.add_argument("--no-lidar-noise", action="store_true", help="exact LiDAR ranges")
     p.set_defaults(func=_make)
 
-    p = bag_sub.add_parser("info", help="topics, types and message counts of a bag")
+    p = bag_sub.add_parser("info", help="per topic type, count, rate and frames, and the stack's wiring, as JSON "
+                                        "(`ganav-ros bag info` prints it as a table)")
     p.add_argument("bag", help="bag folder")
     p.set_defaults(func=_info)
 
@@ -53,10 +54,7 @@ def _make(args) -> int:
 
 
 def _info(args) -> int:
-    from ..bags import summarize_bag
+    from ..bags.inspect import inspect_bag
 
-    summary = summarize_bag(args.bag)
-    print(json.dumps({"bag": str(summary.path), "duration_s": round(summary.duration_s, 3),
-                      "topics": {t: {"type": summary.topics[t], "count": summary.counts[t]} for t in summary.topics}},
-                     indent=1))
+    print(json.dumps(inspect_bag(args.bag).to_dict(), indent=1))
     return 0
