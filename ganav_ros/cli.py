@@ -1,5 +1,5 @@
-"""`ganav-ros`: the ROS side's command line (replay and record bags; launch and demo come with the stack;
-robot-profile writes a robot file from a bag's TF)."""
+"""`ganav-ros`: the ROS side's command line (replay and record bags, what a bag holds and how to wire it;
+launch and demo come with the stack; robot-profile writes a robot file from a bag's TF)."""
 from __future__ import annotations
 
 import argparse
@@ -13,15 +13,64 @@ def _replay(args) -> int:
 
     report = replay(args.bag, rate=args.rate, max_speed=args.max, topics=args.topics, record=args.record,
                     record_topics=args.record_topics, wait=args.wait, settle=args.settle,
-                    progress=not args.quiet, clock=args.clock)
+                    progress=not args.quiet, clock=args.clock, remap=args.remap, namespace=args.namespace,
+                    strip_namespace=args.strip_namespace, start_offset=args.start_offset,
+                    duration=args.duration, passes=None if args.loop else 1)
+    sources = {out: topic for topic, out in report.names.items() if out != topic}
     for topic, n in sorted(report.published.items()):
-        print(f"published {n:6d} {topic}")
+        print(f"published {n:6d} {topic}" + (f"  (bag {sources[topic]})" if topic in sources else ""))
     for topic, n in sorted(report.recorded.items()):
         print(f"recorded  {n:6d} {topic}")
     if report.interrupted:
         print("interrupted; the recording is closed and readable", file=sys.stderr)
         return 130
-    print(f"bag {report.bag_duration_s:.1f} s played in {report.wall_s:.1f} s")
+    passes = f" x {report.passes} passes" if report.passes > 1 else ""
+    print(f"bag {report.bag_duration_s:.1f} s{passes} played in {report.wall_s:.1f} s")
+    return 0
+
+
+def _bag_recover(args) -> int:
+    from ganav_core.bags.salvage import recover_bag
+
+    for line in recover_bag(args.input, args.output).lines():
+        print(line)
+    return 0
+
+
+def _bag_reindex(args) -> int:
+    from ganav_core.bags.salvage import reindex_bag
+
+    bag = reindex_bag(args.bag)
+    print(f"{args.bag}/metadata.yaml written: {bag.describe()}")
+    if bag.damaged:
+        print(f"the bag is damaged; `ganav-ros bag recover {args.bag} OUT` writes a complete copy", file=sys.stderr)
+    return 0
+
+
+def _record(args) -> int:
+    from ganav_core.bags.recording import RecordingConfig
+
+    from .record import record
+
+    config = RecordingConfig(chunk_size=args.chunk_size, chunk_age=args.chunk_age, compression=args.compression,
+                             max_bag_size=args.max_bag_size, max_bag_duration=args.max_bag_duration,
+                             fsync=not args.no_fsync).validate()
+    counts, error = record(args.out, args.topics, config, duration=args.duration)
+    for topic, n in sorted(counts.items()):
+        print(f"recorded {n:6d} {topic}")
+    if error:
+        print(f"ganav-ros record: error: {error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def _bag_info(args) -> int:
+    import json
+
+    from ganav_core.bags.inspect import format_inspection, inspect_bag
+
+    inspection = inspect_bag(args.bag)
+    print(json.dumps(inspection.to_dict(), indent=1) if args.json else format_inspection(inspection))
     return 0
 
 
@@ -57,7 +106,18 @@ def build_parser() -> argparse.ArgumentParser:
     speed = p.add_mutually_exclusive_group()
     speed.add_argument("--rate", type=float, default=1.0, help="playback speed factor (default 1)")
     speed.add_argument("--max", action="store_true", help="as fast as subscribers acknowledge")
-    p.add_argument("--topics", nargs="+", metavar="T", help="play only these topics")
+    p.add_argument("--topics", nargs="+", metavar="T", help="play only these topics (the bag's names)")
+    p.add_argument("--remap", nargs="+", action="extend", default=[], metavar="FROM:=TO",
+                   help="publish bag topic FROM as TO (repeatable); TO is inside --namespace")
+    p.add_argument("--strip-namespace", metavar="PREFIX",
+                   help="drop PREFIX from the bag topics under it, e.g. /j100_0000 (remapped topics excepted)")
+    p.add_argument("--namespace", metavar="NS", help="publish every topic under /NS, except /tf, /tf_static, "
+                                                     "/clock, /diagnostics, /rosout, /parameter_events")
+    p.add_argument("--start-offset", type=float, default=0.0, metavar="SEC",
+                   help="skip the first SEC seconds of bag time")
+    p.add_argument("--duration", type=float, metavar="SEC", help="play SEC seconds of bag time from the start point")
+    p.add_argument("--loop", action="store_true", help="play the bag (or the window) again and again until "
+                                                       "Ctrl-C or SIGTERM")
     p.add_argument("--record", metavar="OUT", help="record into this new rosbag2 folder (MCAP storage)")
     p.add_argument("--record-topics", nargs="+", metavar="T", default=[], help="topics to record")
     p.add_argument("--wait", type=float, default=3.0, help="seconds to wait for subscribers/publishers (default 3)")
@@ -65,6 +125,47 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--clock", action="store_true", help="publish the bag time on /clock (for use_sim_time)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_replay)
+    p = sub.add_parser("bag", help="what a bag holds and how to wire it into the stack")
+    bag_sub = p.add_subparsers(dest="bag_command", metavar="ACTION", required=True)
+    q = bag_sub.add_parser("info", help="per topic: type, count, rate, frames; the stack's inputs and the replay "
+                                        "command that wires them",
+                           description="Reads the bag once: per topic its type, message count, rate and first and "
+                                       "last time, the frame ids of the first messages; then which topics the "
+                                       "stack can use as camera, CameraInfo, LiDAR and odometry, and the "
+                                       "`ganav-ros replay` remaps that feed them to it.")
+    q.add_argument("bag", help="rosbag2 folder (MCAP or sqlite3 storage)")
+    q.add_argument("--json", action="store_true", help="everything as one JSON object")
+    q.set_defaults(func=_bag_info)
+    q = bag_sub.add_parser("recover", help="a complete, indexed copy of a cut-off or torn bag",
+                           description="Reads every complete message of IN (a bag folder, or one .mcap or .db3 "
+                                       "file) without needing its summary, footer or metadata.yaml, and writes them "
+                                       "into the new bag OUT (MCAP with summary and index, and metadata.yaml).")
+    q.add_argument("input", metavar="IN", help="damaged bag folder or storage file")
+    q.add_argument("output", metavar="OUT", help="new bag folder to write")
+    q.set_defaults(func=_bag_recover)
+    q = bag_sub.add_parser("reindex", help="regenerate a bag's metadata.yaml from its storage files "
+                                           "(as `ros2 bag reindex`)")
+    q.add_argument("bag", help="bag folder (MCAP or sqlite3 storage)")
+    q.set_defaults(func=_bag_reindex)
+    p = sub.add_parser("record", help="record live topics into a crash-tolerant rosbag2 bag (as `ros2 bag record`)",
+                       description="Subscribes to each topic as its publisher appears and writes the raw messages "
+                                   "into a new rosbag2 folder (MCAP storage). Chunks are written out by size and "
+                                   "age, so a crash loses at most about --chunk-age seconds; Ctrl-C or SIGTERM "
+                                   "closes the bag.")
+    p.add_argument("topics", nargs="+", metavar="TOPIC", help="topics to record")
+    p.add_argument("-o", "--out", required=True, help="new bag folder")
+    p.add_argument("--chunk-age", type=float, default=1.0, metavar="SEC",
+                   help="write a chunk out once its oldest message is this old (default 1)")
+    p.add_argument("--chunk-size", type=int, default=4 << 20, metavar="BYTES",
+                   help="write a chunk out at this size (default 4 MiB)")
+    p.add_argument("--compression", choices=["zstd", "none"], default="zstd", help="chunk compression (default zstd)")
+    p.add_argument("--max-bag-size", type=int, default=0, metavar="BYTES", help="split files at this size (0: never)")
+    p.add_argument("--max-bag-duration", type=float, default=0.0, metavar="SEC",
+                   help="split files after this much bag time (0: never)")
+    p.add_argument("--duration", type=float, default=0.0, metavar="SEC", help="stop after SEC seconds (0: Ctrl-C)")
+    p.add_argument("--no-fsync", action="store_true", help="do not force each chunk to disk (faster; a power cut "
+                                                          "may then lose more than a crash)")
+    p.set_defaults(func=_record)
     from ganav_core.sim.world import SCENARIOS
 
     p = sub.add_parser("launch", help="start the stack, one process per node (Ctrl-C stops it)",
@@ -112,7 +213,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         return int(args.func(args) or 0)
     except GanavError as exc:
-        print(f"ganav-ros {args.command}: error: {exc}", file=sys.stderr)
+        name = " ".join([args.command, *([args.bag_command] if getattr(args, "bag_command", None) else [])])
+        print(f"ganav-ros {name}: error: {exc}", file=sys.stderr)
         return 2
 
 

@@ -73,7 +73,7 @@ class _Watcher:
         from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
         from sensor_msgs.msg import Image
 
-        from .replay import Recorder
+        from .record import Recorder
 
         self.context = rclpy.Context()
         rclpy.init(context=self.context)

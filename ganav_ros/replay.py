@@ -6,18 +6,29 @@ acknowledge each message before the next). DDS: the user's settings, LOCALHOST d
 range is unset, the shipped large-frames Fast DDS profile where none is set. Chosen topics are
 recorded into a new rosbag2 bag (MCAP storage) that rosbags and mcap read; an error or Ctrl-C
 closes it properly, readable up to there.
+
+Output names: `remap` (FROM:=TO), `strip_namespace` and `namespace`, by ganav_core.bags.topic_map's
+rules; the report counts per output name. `start_offset` and `duration` choose the window of bag
+time played, [bag start + offset, + duration); `passes` plays it that many times (None: until
+Ctrl-C or SIGTERM), each pass on its own wall schedule from its first message, so the timing within
+a pass is the recorded one. With `clock`, /clock follows the bag time within a pass and goes back
+to the window's start at the next pass (one log line says so).
 """
 from __future__ import annotations
 
 import importlib
+import math
+import signal
 import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ganav_core.bags.topic_map import TopicMap
 from ganav_core.errors import GanavError
 
 from .dds import prepare_node_environment
+from .record import Recorder
 
 
 @dataclass
@@ -27,6 +38,8 @@ class ReplayReport:
     bag_duration_s: float = 0.0
     wall_s: float = 0.0
     interrupted: bool = False
+    passes: int = 0  # passes over the window begun
+    names: dict[str, str] = field(default_factory=dict)  # bag topic -> output topic, of the played topics
 
 
 def message_class(msgtype: str):
@@ -62,63 +75,33 @@ def _open(bag: Path):
         reader = AnyReader([bag])
         reader.open()
     except Exception as exc:
-        raise GanavError(f"{bag}: cannot open bag ({type(exc).__name__}: {str(exc).splitlines()[0][:200]})") from exc
+        why = f"{type(exc).__name__}: {str(exc).splitlines()[0][:200]}"
+        return _salvage(bag, why)
     return reader
 
 
-class Recorder:
-    """Raw subscriptions written straight into a rosbag2 MCAP bag; thread safe; close() always leaves
-    a readable bag."""
+def _salvage(bag: Path, why: str):
+    """A bag rosbags cannot open (its recorder died: no summary, no metadata.yaml): every complete
+    message, with `warning` saying what is there and where it ends."""
+    from ganav_core.bags.salvage import SalvagedBag
 
-    def __init__(self, node, path: Path, topics: dict[str, str], compress: bool = False,
-                 best_effort: set[str] | frozenset = frozenset()) -> None:
-        """`best_effort`: topics to record best effort even if no best-effort publisher is up yet."""
-        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-        from rosbags.rosbag2 import StoragePlugin, Writer
-        from rosbags.typesys import Stores, get_typestore
-
-        if path.exists():
-            raise GanavError(f"{path}: already exists; choose a new recording path")
-        self._lock = threading.Lock()
-        self._writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-        if compress:  # zstd-compressed MCAP chunks
-            from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
-
-            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-        self._writer.open()
-        store = get_typestore(Stores.ROS2_JAZZY)
-        self.counts = dict.fromkeys(topics, 0)
-        self._subs = []
-        for topic, msgtype in topics.items():
-            conn = self._writer.add_connection(topic, msgtype, typestore=store)
-            lossy = topic in best_effort or any(str(i.qos_profile.reliability).endswith("BEST_EFFORT")
-                                                 for i in node.get_publishers_info_by_topic(topic))
-            # Reliable + keep-all: DDS flow control holds the publisher back instead of overwriting
-            # samples the recorder has not written yet.
-            qos = (QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
-                   if lossy else
-                   QoSProfile(depth=1000, history=HistoryPolicy.KEEP_ALL, reliability=ReliabilityPolicy.RELIABLE))
-            self._subs.append(node.create_subscription(message_class(msgtype), topic,
-                                                       self._callback(topic, conn, node), qos, raw=True))
-
-    def _callback(self, topic, conn, node):
-        def write(data: bytes) -> None:
-            with self._lock:
-                if self._writer is not None:
-                    self._writer.write(conn, node.get_clock().now().nanoseconds, data)
-                    self.counts[topic] += 1
-        return write
-
-    def close(self) -> None:
-        with self._lock:
-            writer, self._writer = self._writer, None
-        if writer is not None:
-            writer.close()
+    try:
+        reader = SalvagedBag(bag)
+    except GanavError as exc:
+        raise GanavError(f"{bag}: cannot open bag ({why}); {str(exc).removeprefix(f'{bag}: ')}") from exc
+    if not reader.message_count:
+        raise GanavError(f"{bag}: cannot open bag ({why}); no complete message in it")
+    reader.warning = (f"replay: warning: {bag} is cut off or has no valid metadata.yaml; playing "
+                      f"{reader.describe()} (`ganav-ros bag recover` writes a repaired copy)")
+    return reader
 
 
-def _topic_types(node, reader, topics: list[str], timeout: float) -> dict[str, str]:
-    """Types of the topics to record: from the bag when it has them, else from the live graph."""
+def _topic_types(node, reader, topics: list[str], timeout: float,
+                 names: dict[str, str] | None = None) -> dict[str, str]:
+    """Types of the topics to record: from the bag when it has them (under their output `names`
+    too), else from the live graph."""
     known = {c.topic: c.msgtype for c in reader.connections}
+    known.update({names[c.topic]: c.msgtype for c in reader.connections if c.topic in (names or {})})
     types, deadline = {}, time.monotonic() + timeout
     for topic in topics:
         while topic not in known:
@@ -136,12 +119,30 @@ def _topic_types(node, reader, topics: list[str], timeout: float) -> dict[str, s
 
 def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: list[str] | None = None,
            record: str | Path | None = None, record_topics: list[str] | None = None, wait: float = 3.0,
-           settle: float = 1.0, progress: bool = True, clock: bool = False, log=print) -> ReplayReport:
+           settle: float = 1.0, progress: bool = True, clock: bool = False, log=print,
+           remap: list[str] | tuple = (), namespace: str | None = None, strip_namespace: str | None = None,
+           start_offset: float = 0.0, duration: float | None = None, passes: int | None = 1) -> ReplayReport:
     """Play `bag`; see the module docstring. Returns what was published and recorded."""
     if not max_speed and rate <= 0:
         raise GanavError(f"--rate must be positive, got {rate}")
+    _check_window(start_offset, duration)
+    if passes is not None and passes < 1:
+        raise GanavError(f"passes must be at least 1 (None: until interrupted), got {passes}")
     bag = Path(bag)
     reader = _open(bag)
+    if getattr(reader, "warning", ""):
+        log(reader.warning)
+    try:  # names and window first: a bad value stops before anything joins the ROS graph
+        bag_topics = {c.topic for c in reader.connections}
+        missing = sorted(set(topics or []) - bag_topics)
+        if missing:
+            raise GanavError(f"{bag}: topic {missing[0]} is not in the bag; it has {', '.join(sorted(bag_topics))}")
+        chosen = [c for c in reader.connections if not topics or c.topic in topics]
+        names = TopicMap.build(bag_topics, remap, namespace, strip_namespace).resolve(c.topic for c in chosen)
+        window = _window(reader, start_offset, duration)
+    except BaseException:
+        reader.close()
+        raise
     log(prepare_node_environment(default_profile=True).describe())
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -157,12 +158,9 @@ def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: 
     spinner.start()
     recorder = None
     bar = None
+    wall0 = time.monotonic()
+    sigterm = _interrupt_on_sigterm()
     try:
-        bag_topics = {c.topic for c in reader.connections}
-        chosen = [c for c in reader.connections if not topics or c.topic in topics]
-        missing = sorted(set(topics or []) - bag_topics)
-        if missing:
-            raise GanavError(f"{bag}: topic {missing[0]} is not in the bag; it has {', '.join(sorted(bag_topics))}")
         qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_ALL if max_speed else HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
         # Recorded as latched (/tf_static): late subscribers still get the last message, as from the driver.
@@ -170,55 +168,55 @@ def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: 
                                  durability=DurabilityPolicy.TRANSIENT_LOCAL)
         publishers = {}
         for conn in list(chosen):
-            if conn.topic in publishers:
+            if names[conn.topic] in publishers:
                 continue
             if not topics and not installed(conn.msgtype):  # asked for by name: message_class refuses
                 log(f"replay: skipping {conn.topic}: its type {conn.msgtype} is not installed here")
                 chosen = [c for c in chosen if c.topic != conn.topic]
                 continue
-            publishers[conn.topic] = node.create_publisher(message_class(conn.msgtype), conn.topic,
-                                                           latched_qos if recorded_latched(conn) else qos)
+            publishers[names[conn.topic]] = node.create_publisher(
+                message_class(conn.msgtype), names[conn.topic], latched_qos if recorded_latched(conn) else qos)
+        report.names = {c.topic: names[c.topic] for c in chosen}
         clock_pub = None
         if clock:
             from rosgraph_msgs.msg import Clock
 
             clock_pub = node.create_publisher(Clock, "/clock", 10)
         if record:
-            recorder = Recorder(node, Path(record), _topic_types(node, reader, list(record_topics or []), wait))
+            recorder = Recorder(node, Path(record),
+                                _topic_types(node, reader, list(record_topics or []), wait, report.names))
         _wait_for_subscribers(publishers, wait)
         total = sum(c.msgcount for c in chosen)
-        report.bag_duration_s = (reader.end_time - reader.start_time) * 1e-9 if total else 0.0
+        end = reader.end_time if window[1] is None else min(reader.end_time, window[1])
+        report.bag_duration_s = max(0, end - window[0]) * 1e-9 if total else 0.0
         if progress:
             from tqdm import tqdm
 
-            bar = tqdm(total=total, desc=f"replay {bag.name}", unit="msg", dynamic_ncols=True)
-        wall0, bag0 = time.monotonic(), None
+            whole = window == (reader.start_time, None) and passes == 1
+            bar = tqdm(total=total if whole else None, desc=f"replay {bag.name}", unit="msg", dynamic_ncols=True)
+        wall0 = time.monotonic()
         try:
-            for conn, timestamp, data in reader.messages(connections=chosen):
-                bag0 = timestamp if bag0 is None else bag0
-                if not max_speed:
-                    delay = wall0 + (timestamp - bag0) * 1e-9 / rate - time.monotonic()
-                    if delay > 0:
-                        time.sleep(delay)
-                if clock_pub is not None:
-                    clock_pub.publish(_clock_msg(timestamp))
-                pub = publishers[conn.topic]
-                pub.publish(bytes(data))
-                if max_speed:
-                    pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
-                report.published[conn.topic] = report.published.get(conn.topic, 0) + 1
-                if bar is not None:
-                    bar.update(1)
+            while chosen and (passes is None or report.passes < passes):
+                report.passes += 1
+                if report.passes > 1:
+                    log(f"replay: pass {report.passes}: bag time starts again at {window[0] * 1e-9:.3f} s"
+                        + (" (/clock goes back to it)" if clock_pub is not None else ""))
+                played = _play_pass(reader, chosen, window, names, publishers, rate, max_speed, clock_pub,
+                                    report, bar)
+                if not played and (window != (reader.start_time, None) or passes != 1):
+                    raise GanavError(f"{bag}: no message of the played topics lies in the window "
+                                     f"{_window_text(reader, window)}")
         except GanavError:
             raise
         except Exception as exc:  # truncated or corrupt data part-way through
             raise GanavError(f"{bag}: bag is truncated or corrupt after {sum(report.published.values())} messages "
                              f"({type(exc).__name__}: {str(exc).splitlines()[0][:160]})") from exc
         time.sleep(settle)  # let the last outputs arrive before the recording closes
-        report.wall_s = time.monotonic() - wall0
     except KeyboardInterrupt:
         report.interrupted = True
     finally:
+        _restore_sigterm(sigterm)
+        report.wall_s = time.monotonic() - wall0
         if bar is not None:
             bar.close()
         if recorder is not None:
@@ -226,9 +224,77 @@ def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: 
             report.recorded = dict(recorder.counts)
         reader.close()
         executor.shutdown()
+        spinner.join(5.0)  # a spin thread still waiting when the context goes aborts the process
         node.destroy_node()
         rclpy.shutdown(context=context)
     return report
+
+
+def _play_pass(reader, chosen, window, names, publishers, rate, max_speed, clock_pub, report, bar) -> int:
+    """One pass over the window, timed from its first message; the number of messages published."""
+    import rclpy
+
+    start, stop = window
+    wall0, bag0, played = time.monotonic(), None, 0
+    for conn, timestamp, data in reader.messages(connections=chosen):
+        if timestamp < start:
+            continue
+        if stop is not None and timestamp >= stop:
+            break  # log-time order: nothing later is inside
+        bag0 = timestamp if bag0 is None else bag0
+        if not max_speed:
+            delay = wall0 + (timestamp - bag0) * 1e-9 / rate - time.monotonic()
+            if delay > 0:
+                time.sleep(delay)
+        if clock_pub is not None:
+            clock_pub.publish(_clock_msg(timestamp))
+        out = names[conn.topic]
+        pub = publishers[out]
+        pub.publish(bytes(data))
+        if max_speed:
+            pub.wait_for_all_acked(rclpy.duration.Duration(seconds=5.0))
+        report.published[out] = report.published.get(out, 0) + 1
+        played += 1
+        if bar is not None:
+            bar.update(1)
+    return played
+
+
+def _check_window(start_offset: float, duration: float | None) -> None:
+    if not math.isfinite(start_offset) or start_offset < 0:
+        raise GanavError(f"--start-offset must be zero or more seconds, got {start_offset:g}")
+    if duration is not None and (not math.isfinite(duration) or duration <= 0):
+        raise GanavError(f"--duration must be a positive number of seconds, got {duration:g}")
+
+
+def _window(reader, start_offset: float, duration: float | None) -> tuple[int, int | None]:
+    """[start, stop) in bag nanoseconds (stop None: to the end); an offset past the bag's end is refused."""
+    start = reader.start_time + round(start_offset * 1e9)
+    if start > reader.end_time:
+        raise GanavError(f"--start-offset {start_offset:g} s is past the bag's end: it holds "
+                         f"{(reader.end_time - reader.start_time) * 1e-9:.3f} s")
+    return start, None if duration is None else start + round(duration * 1e9)
+
+
+def _window_text(reader, window) -> str:
+    start, stop = ((t - reader.start_time) * 1e-9 if t is not None else None for t in window)
+    return f"{start:.3f} s to {'the end' if stop is None else f'{stop:.3f} s'} of the bag"
+
+
+def _interrupt_on_sigterm():
+    """SIGTERM as Ctrl-C while replaying (the recording is closed); the previous handler, to restore."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    return (signal.signal(signal.SIGTERM, interrupt),)
+
+
+def _restore_sigterm(previous) -> None:
+    if previous is not None:
+        signal.signal(signal.SIGTERM, previous[0] if previous[0] is not None else signal.SIG_DFL)
 
 
 def _wait_for_subscribers(publishers: dict, timeout: float) -> None:

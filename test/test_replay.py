@@ -59,14 +59,17 @@ def test_missing_topic_is_one_clear_error(tmp_path, capsys):
     assert err.startswith("ganav-ros replay: error:") and "topic /nope is not in the bag" in err and "\n" not in err
 
 
-def test_a_truncated_bag_is_one_clear_error(tmp_path):
+def test_a_bag_cut_in_half_plays_what_is_there(tmp_path):
     broken = tmp_path / "truncated"
     shutil.copytree(SAMPLE_BAG, broken)
     mcap_file = next(broken.glob("*.mcap"))
     data = mcap_file.read_bytes()
     mcap_file.write_bytes(data[: len(data) // 2])
-    with pytest.raises(GanavError, match=r"truncated: cannot open bag"):
-        replay(broken, max_speed=True, progress=False)
+    lines = []
+    report = replay(broken, max_speed=True, topics=["/odom"], progress=False, settle=0.1, wait=0.5,
+                    log=lines.append)
+    assert 0 < report.published["/odom"] < 150
+    assert sum("is cut off" in line for line in lines) == 1
 
 
 def test_corrupt_data_mid_bag_stops_cleanly_and_the_recording_stays_readable(tmp_path):

@@ -66,9 +66,11 @@ class SalvagedBag:
             info.count += 1
             start, end = min(start, log_time), max(end, log_time)
         self.start_time, self.end_time = (start, end) if end else (0, 0)
-        self.connections = [SimpleNamespace(topic=t.name, msgtype=t.type, msgcount=t.count, digest=t.type_hash,
+        self.connections = [SimpleNamespace(id=k + 1, topic=t.name, msgtype=t.type, msgcount=t.count,
+                                            digest=t.type_hash, msgdef=SimpleNamespace(data=t.schema_data.decode(
+                                                "utf-8", "replace")),
                                             ext=SimpleNamespace(offered_qos_profiles=_parse_qos(t.qos_yaml)))
-                            for t in self.topics.values()]
+                            for k, t in enumerate(self.topics.values())]
 
     @property
     def message_count(self) -> int:
@@ -84,8 +86,8 @@ class SalvagedBag:
                                               if s.skipped_chunks else "")
                     for s in self.file_states if not s.complete or s.skipped_chunks]
         counts = ", ".join(f"{t.name} {t.count}" for t in self.topics.values())
-        return (f"{self.message_count} complete messages up to t = {self.end_time * 1e-9:.3f} s "
-                f"({(self.end_time - self.start_time) * 1e-9:.2f} s of bag time; {counts})"
+        return (f"{self.message_count} complete messages, the first {(self.end_time - self.start_time) * 1e-9:.2f} s "
+                f"of the bag (to log time {self.end_time * 1e-9:.3f} s; {counts})"
                 + (f"; {'; '.join(problems)}" if problems else ""))
 
     def messages(self, connections=None) -> Iterator[tuple[object, int, bytes]]:
@@ -180,8 +182,8 @@ class RecoveryReport:
         for s in self.files:
             out.append(f"{s.name}: " + ("complete" if s.complete else s.detail)
                        + (f"; {s.skipped_chunks} unreadable chunk(s) skipped" if s.skipped_chunks else ""))
-        out.append(f"{sum(self.kept.values())} messages up to t = {self.end_ns * 1e-9:.3f} s "
-                   f"({(self.end_ns - self.start_ns) * 1e-9:.2f} s) written to {self.out}")
+        out.append(f"{sum(self.kept.values())} messages, the first {(self.end_ns - self.start_ns) * 1e-9:.2f} s of "
+                   f"the bag (to log time {self.end_ns * 1e-9:.3f} s), written to {self.out}")
         return out
 
 
