@@ -139,7 +139,7 @@ class BagRecording:
         self.folder = Path(self.folder)
         self.config.validate()
         if self.folder.exists():
-            raise GanavError(f"{self.folder}: already exists; choose a new recording path")
+            raise GanavError(f"{self.folder}: already exists; choose a new bag folder")
         self.folder.mkdir(parents=True)
         self.topics: dict[str, TopicInfo] = {}
         self.files: list[FileInfo] = []
