@@ -282,3 +282,23 @@ def test_a_full_disk_stops_with_one_error_and_leaves_a_readable_bag(tmp_path, mo
 def test_bad_recording_settings_name_the_key(key, value, match):
     with pytest.raises(ConfigError, match=match):
         RecordingConfig(**{key: value}).validate()
+
+
+def test_recover_ignores_a_stale_metadata_yaml_and_reads_every_split_file(tmp_path):
+    rec = BagRecording(tmp_path / "split", RecordingConfig(max_bag_duration=1.0, fsync=False))
+    rec.add_topic("/pose", m.POSE_STAMPED)
+    for i in range(100):  # 50 Hz, 2 s: two files
+        rec.write("/pose", 1_000_000_000 + i * 20_000_000, _pose(i))
+    rec.close()
+    meta = tmp_path / "split" / "metadata.yaml"
+    import yaml
+
+    info = yaml.safe_load(meta.read_text())
+    info["rosbag2_bagfile_information"]["relative_file_paths"] = ["split_0.mcap"]  # as if written before a split
+    info["rosbag2_bagfile_information"]["files"] = info["rosbag2_bagfile_information"]["files"][:1]
+    meta.write_text(yaml.safe_dump(info))
+    assert len(list((tmp_path / "split").glob("*.mcap"))) == 2
+    report = recover_bag(tmp_path / "split", tmp_path / "out")
+    assert report.kept == {"/pose": 100}
+    xs = [msg.pose.position.x for _, _, _, msg in read_messages(tmp_path / "out")]
+    assert xs == [float(i) for i in range(100)]

@@ -15,7 +15,7 @@ pytest.importorskip("rclpy")
 from ros_helpers import Peer, pin_domain, ros_env, unique_domain
 
 from ganav_core.bags.io import read_messages, summarize_bag
-from ganav_core.bags.salvage import recover_bag
+from ganav_core.bags.salvage import SalvagedBag, recover_bag
 
 SAMPLE_BAG = Path(__file__).resolve().parents[1] / "bags" / "sample_trail"
 CHUNK_AGE = 0.5
@@ -115,3 +115,27 @@ def test_replay_plays_a_cut_off_bag_with_one_warning(domain, tmp_path):
     assert len(warnings) == 1 and "118 complete messages" in warnings[0], lines
     assert report.published == {"/odom": 56, "/goal_pose": 2}
     shutil.rmtree(cut)
+
+
+def test_replay_of_a_bag_cut_anywhere_plays_what_recover_keeps_or_says_why_not(domain, tmp_path, capsys):
+    from test_bag_recovery import cut_offsets, streaming_count
+
+    from ganav_ros.cli import main as ros_main
+
+    data = next(SAMPLE_BAG.glob("*.mcap")).read_bytes()
+    offsets = cut_offsets(data)
+    chosen = sorted({offsets[0], offsets[3], offsets[len(offsets) // 3], offsets[len(offsets) // 2], offsets[-3]})
+    for k, offset in enumerate(chosen):
+        cut = tmp_path / f"cut{k}"
+        cut.mkdir()
+        (cut / "c.mcap").write_bytes(data[:offset])
+        code = ros_main(["replay", str(cut), "--max", "--quiet", "--topics", "/goal_pose", "--wait", "0.3",
+                         "--settle", "0"])
+        out, err = capsys.readouterr()
+        if streaming_count(data[:offset]) == 0:
+            assert code == 2 and err.count("\n") == 1 and "cannot open bag" in err, (offset, err)
+            continue
+        goal_poses = sum(1 for _ in SalvagedBag(cut).messages([c for c in SalvagedBag(cut).connections
+                                                               if c.topic == "/goal_pose"]))
+        assert code == 0, (offset, err)
+        assert f"published {goal_poses:6d} /goal_pose" in out if goal_poses else "published" not in out
