@@ -38,6 +38,7 @@ from ganav_core.costmap import (
 from ganav_core.frames import SensorFrames
 from ganav_core.geometry import pose_matrix
 from ganav_core.monitor import DiagnosticLevel, LatencyWindow, StreamHealth
+from ganav_core.planner.schedule import PublishGate
 from ganav_core.robots import LENS_MODELS, RobotProfile, load_robot
 
 from . import conversions
@@ -97,6 +98,8 @@ class CostmapNode(Node):
             self._layer_pubs = {"semantic": self.create_publisher(OccupancyGrid, cfg.semantic_topic, map_qos),
                                 "elevation": self.create_publisher(OccupancyGrid, cfg.elevation_topic, map_qos)}
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        # A new mask goes out at once (within max_publish_rate); the timer publishes what scans added.
+        self.publish_gate = PublishGate(cfg.max_publish_rate)
         self.create_timer(1.0 / cfg.publish_rate, self._publish)
         self.create_timer(1.0 / cfg.diagnostics_rate, self._publish_diagnostics)
         c, t = cfg.costmap, self._topics
@@ -279,17 +282,24 @@ class CostmapNode(Node):
         self.dirty = True
         self.last_done[kind] = time.monotonic()
         self.health.on_output(**{f"{kind}_update": time.perf_counter() - start})
+        if kind == "mask":
+            self._publish()
 
     # -- outputs ------------------------------------------------------------------------------------
     def _publish(self) -> None:
-        if not self.dirty:
+        """After each mask and on the timer: the fused grid, if something new went in and the gate
+        lets it out."""
+        now = time.monotonic()
+        if not self.dirty or not self.publish_gate.ready(now):
             return
         self.dirty = False
         start = time.perf_counter()
         self._map_pub.publish(cost_grid_to_occupancy_grid(self.costmap.grid("fused")))
         for name, pub in self._layer_pubs.items():
             pub.publish(cost_grid_to_occupancy_grid(self.costmap.grid(name)))
-        self.health.latencies.setdefault("publish", LatencyWindow()).add(time.perf_counter() - start)
+        took = time.perf_counter() - start
+        self.publish_gate.published(now, took)
+        self.health.latencies.setdefault("publish", LatencyWindow()).add(took)
 
     def _publish_diagnostics(self) -> None:
         snap = self.health.snapshot()

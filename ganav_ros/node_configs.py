@@ -52,7 +52,10 @@ class CostmapNodeConfig:
     publish_layers: bool = False  # also the semantic and elevation layers on the two topics below
     semantic_topic: str = "ganav/semantic_cost"
     elevation_topic: str = "ganav/elevation_cost"
-    publish_rate: float = field(default=5.0, metadata={"min": 0.1, "max": 100.0})  # Hz
+    # Hz: the timer that publishes what LiDAR scans added; a new mask is published at once instead
+    publish_rate: float = field(default=5.0, metadata={"min": 0.1, "max": 100.0})
+    # Hz cap on publishing (masks included), and never more than half the time spent publishing
+    max_publish_rate: float = field(default=15.0, metadata={"min": 0.1, "max": 100.0})
     queue_depth: int = field(default=5, metadata={"min": 1, "max": 100})
     pose_buffer: float = field(default=2.0, metadata={"min": 0.1, "max": 60.0})  # s of odometry kept
     max_pose_gap: float = field(default=0.1, metadata={"min": 0.0, "max": 5.0})  # s from a stamp to its pose
@@ -85,6 +88,8 @@ class PlannerNodeConfig:
     stamped_cmd_vel: bool | None = None
     control_rate: float = field(default=10.0, metadata={"min": 1.0, "max": 100.0})  # Hz
     replan_rate: float = field(default=2.0, metadata={"min": 1.0, "max": 50.0})  # Hz, at least 1
+    # Hz cap on the replans a new costmap that blocks the current path triggers at once
+    max_replan_rate: float = field(default=5.0, metadata={"min": 1.0, "max": 50.0})
     input_timeout: float = field(default=0.5, metadata={"min": 0.01, "max": 60.0})  # s: older inputs stop the robot
     idle_zero_commands: int = field(default=5, metadata={"min": 1, "max": 100})  # zeros sent on going idle
     diagnostics_rate: float = field(default=1.0, metadata={"min": 0.1, "max": 50.0})  # Hz

@@ -32,6 +32,7 @@ from std_msgs.msg import Empty, Float32
 from ganav_core.monitor import DiagnosticLevel, StreamHealth
 from ganav_core.planner import Navigator, NavigatorState
 from ganav_core.planner.navigator import IDLE, MOVING, IdleCommands
+from ganav_core.planner.schedule import CommandSchedule
 from ganav_core.robots import load_command_spec, load_robot
 
 from .conversions import BadMessage
@@ -111,10 +112,12 @@ class PlannerNode(Node):
         self._path_pub = self.create_publisher(Path, cfg.path_topic, latched)
         self._clear_pub = self.create_publisher(Float32, cfg.clear_topic, QoSProfile(depth=5))
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.create_timer(1.0 / cfg.control_rate, self._control)
+        # Event-driven: a new costmap gets a command at once (and a replan when it blocks the path),
+        # new odometry one at most control_rate; this timer keeps both going without inputs.
+        self.schedule = CommandSchedule(cfg.control_rate, cfg.replan_rate, cfg.max_replan_rate)
+        self.create_timer(1.0 / cfg.control_rate, self._step)
         # Stale inputs stop the robot at once, not at the next control tick.
         self.create_timer(0.02, self._watchdog)
-        self.create_timer(1.0 / cfg.replan_rate, self._replan)
         self.create_timer(1.0 / cfg.diagnostics_rate, self._publish_diagnostics)
         # The graph changes in wall time, also while a simulated clock is paused.
         self.create_timer(GRAPH_CHECK_PERIOD, self._check_command_subscribers,
@@ -155,6 +158,13 @@ class PlannerNode(Node):
             return
         if self._in_global_frame(grid.frame, "costmap"):
             self.nav.set_costmap(grid, self._now())
+            try:
+                blocked = self.nav.path_blocked()
+            except Exception as exc:  # never let one costmap kill the node: the period replans
+                self._bad("planning", f"{type(exc).__name__}: {exc}")
+                blocked = False
+            self.schedule.costmap_arrived(path_blocked=blocked)
+            self._step()
 
     def _on_odometry(self, msg) -> None:
         self.inputs.on_input()
@@ -166,6 +176,7 @@ class PlannerNode(Node):
         if self._in_global_frame(state.pose.frame, "odometry"):
             p = state.pose
             self.nav.set_odometry(p.x, p.y, p.yaw, state.linear, state.angular, self._now())
+            self._step()
 
     def _on_goal(self, msg) -> None:
         try:
@@ -192,8 +203,17 @@ class PlannerNode(Node):
                                            self.get_clock().now().to_msg()))
         self._control()  # the first zero goes out now, not at the next tick
 
-    # -- timers -------------------------------------------------------------------------------
+    # -- acting -------------------------------------------------------------------------------
+    def _step(self) -> None:
+        """On every input and the timer: replan and command when the schedule says so."""
+        now = self._now()
+        if self.schedule.replan_due(now):
+            self._replan()
+        if self.schedule.control_due(now):
+            self._control()
+
     def _replan(self) -> None:
+        self.schedule.replanned(self._now())
         try:
             plan = self.nav.replan(self._now())
         except Exception as exc:  # never let one costmap kill the node; the robot stops (no plan)
@@ -207,6 +227,7 @@ class PlannerNode(Node):
         self._path_pub.publish(path_to_msg(plan.path, self.cfg.global_frame, self.get_clock().now().to_msg()))
 
     def _control(self) -> None:
+        self.schedule.controlled(self._now())
         try:
             cmd = self.nav.control(self._now())
             v, w, state, detail, clear = cmd.v, cmd.w, cmd.state, cmd.detail, cmd.clear_radius

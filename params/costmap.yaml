@@ -36,7 +36,8 @@
     publish_layers: false          # also /ganav/semantic_cost and /ganav/elevation_cost
     semantic_topic: ganav/semantic_cost
     elevation_topic: ganav/elevation_cost
-    publish_rate: 5.0              # Hz, when something new was integrated
+    publish_rate: 5.0              # Hz timer: publishes what LiDAR scans added (a new mask goes out at once)
+    max_publish_rate: 15.0         # Hz cap on all publishing (and at most half the time spent publishing)
     queue_depth: 5
     pose_buffer: 2.0               # s of odometry kept for stamp association
     max_pose_gap: 0.1              # s; a mask or scan further from every pose is dropped

@@ -15,8 +15,9 @@
     path_topic: ganav/path
     cmd_vel_topic: cmd_vel
     stamped_cmd_vel: ""            # "" = the robot profile's type (Clearpath Jazzy: TwistStamped); true/false override
-    control_rate: 10.0             # Hz, /cmd_vel
+    control_rate: 10.0             # Hz: /cmd_vel on new odometry at most this often, and at least this often; also at once on a new costmap
     replan_rate: 2.0               # Hz, /ganav/path on every replan (at least 1 Hz)
+    max_replan_rate: 5.0           # Hz cap on the replans a costmap that blocks the current path triggers at once
     input_timeout: 0.5             # s: an older costmap or odometry stops the robot
     idle_zero_commands: 5          # zero commands sent on going idle, then nothing (teleop and twist_mux work)
     diagnostics_rate: 1.0          # Hz (and on every state change)

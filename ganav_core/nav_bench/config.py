@@ -44,8 +44,11 @@ class TrialConfig:
     camera_rate: float = field(default=5.0, metadata={"min": 0.5, "max": 50.0})  # Hz: segmentation + mask update
     lidar_rate: float = field(default=10.0, metadata={"min": 0.5, "max": 50.0})  # Hz
     lidar_azimuth_step: float = field(default=1.0, metadata={"min": 0.05, "max": 10.0})  # degrees
-    costmap_rate: float = field(default=5.0, metadata={"min": 0.5, "max": 50.0})  # Hz, grid handed to the planner
+    # Hz: the costmap timer that hands on what scans added (a new mask is handed on at once)
+    costmap_rate: float = field(default=5.0, metadata={"min": 0.5, "max": 50.0})
+    max_costmap_rate: float = field(default=15.0, metadata={"min": 0.5, "max": 100.0})  # Hz cap (the node's)
     replan_rate: float = field(default=2.0, metadata={"min": 0.5, "max": 50.0})  # Hz (the planner node's)
+    max_replan_rate: float = field(default=5.0, metadata={"min": 0.5, "max": 50.0})  # Hz, replans on a blocked path
     control_rate: float = field(default=10.0, metadata={"min": 1.0, "max": 50.0})  # Hz (the planner node's)
     # The costmap is params/costmap.yaml's (the node's); this overrides its mask projection when set.
     projection: Literal["flat", "elevation"] | None = None

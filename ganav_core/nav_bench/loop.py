@@ -6,8 +6,10 @@
 
 Everything runs on simulated time, in the order the nodes would see it with sim_node waiting for
 each frame's segmentation: the physics ticks at 50 Hz; on a camera tick the frame is rendered,
-segmented (or its exact ground truth taken) and projected; on a LiDAR tick the scan goes in; the
-fused grid goes to the planner at the costmap rate; the planner replans and commands at its rates.
+segmented (or its exact ground truth taken) and projected, and the fused grid goes to the planner at
+once; on a LiDAR tick the scan goes in, handed on at the costmap rate; the planner commands on each
+grid and at its control rate, and replans at its replan rate or at once when a grid blocks its path
+(ganav_core.planner.schedule, as the nodes do).
 No wall clock enters a decision, so a trial is the same for the same seed (and thread count).
 """
 from __future__ import annotations
@@ -27,6 +29,7 @@ from ..groups import GROUP_NAMES, Grouping
 from ..paths import params_dir
 from ..planner import Navigator, NavigatorState, load_planner_config
 from ..planner.costs import lethal_cells
+from ..planner.schedule import CommandSchedule, PublishGate
 from ..robots import load_robot
 from ..sim.expert import expert_route, route_point
 from ..sim.nav_metrics import false_forbidden_regions, trajectory_roughness, trajectory_selection
@@ -146,6 +149,9 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
     command = (0.0, 0.0)
     no_path_since = None
     watch = FailureWatch(world, costmap.config.resolution, planner_config.search, config)
+    gate = PublishGate(config.max_costmap_rate)
+    commands = CommandSchedule(config.control_rate, config.replan_rate, config.max_replan_rate)
+    new_mask = False
     events: list = []
     tick = 0
     while True:
@@ -172,6 +178,7 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
             stage["segment"] += c2 - c1
             stage["costmap"] += time.perf_counter() - c2
             fresh = True
+            new_mask = True
         if schedule.lidar_due(tick):
             c0 = time.perf_counter()
             points = session.lidar_scan()
@@ -180,19 +187,26 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
             stage["lidar"] += c1 - c0
             stage["costmap"] += time.perf_counter() - c1
             fresh = True
-        if tick % every["costmap"] == 0 and fresh:
+        # As the nodes do: a new mask is handed on at once, what scans added at the costmap timer
+        # (both within the gate); a handed grid gets a command at once and a replan if it blocks the path.
+        if fresh and (new_mask or tick % every["costmap"] == 0) and gate.ready(t):
             c0 = time.perf_counter()
             handed = costmap.grid("fused")
             nav.set_costmap(handed, t)
+            gate.published(t)
+            commands.costmap_arrived(path_blocked=nav.path_blocked())
             stage["costmap"] += time.perf_counter() - c0
             fresh = False
             watch.handed(handed)
-        if tick % every["control"] == 0:
+        new_mask = False
+        replanned = commands.replan_due(t)
+        if replanned or commands.control_due(t):
             c0 = time.perf_counter()
             nav.set_odometry(odom.pose.x, odom.pose.y, odom.pose.yaw, odom.linear[0], odom.angular[2], t)
-            replanned = tick % every["replan"] == 0
             if replanned:
+                commands.replanned(t)
                 nav.replan(t)
+            commands.controlled(t)
             cmd = nav.control(t)
             stage["planner"] += time.perf_counter() - c0
             command = (cmd.v, cmd.w)

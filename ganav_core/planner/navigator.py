@@ -22,6 +22,8 @@ import math
 import time
 from dataclasses import dataclass
 
+import numpy as np
+
 from ..grid import CostGrid
 from ..robots import RobotProfile
 from .config import PlannerConfig
@@ -29,6 +31,7 @@ from .costs import PlanningGrid, prepare_grid
 from .dwa import DwaController
 from .recovery import Recovery
 from .search import Plan, narrowest_point, plan_path
+from .smoothing import blocked_at, resample
 from .states import ControllerStatus, NavigatorState
 
 MOVING = (NavigatorState.DRIVING, NavigatorState.ROTATING, NavigatorState.RECOVERING)
@@ -160,6 +163,21 @@ class Navigator:
             return (NavigatorState.STALE_ODOMETRY,
                     f"odometry is {odometry_age:.2f} s old (timeout {self.input_timeout} s)")
         return None
+
+    def path_blocked(self) -> bool:
+        """Whether the newest costmap blocks the current plan ahead of the robot: a point of it
+        (every half cell) from the one nearest the robot on, past the robot's own blocking radius,
+        lies on a blocked cell. The robot's own cell may be blocked (it drove close to something):
+        that is the controller's and the recovery's business, not a reason to replan."""
+        if self.plan is None or not self.plan.ok or len(self.plan.path) < 2 or self.pose is None:
+            return False
+        pgrid = self.planning_grid()
+        points = resample(self.plan.path, pgrid.resolution / 2)
+        offsets = points - np.asarray(self.pose[:2])
+        distance = np.hypot(offsets[:, 0], offsets[:, 1])
+        ahead = points[int(np.argmin(distance)):]
+        ahead = ahead[distance[-len(ahead):] > pgrid.radius + pgrid.resolution]
+        return bool(blocked_at(pgrid, ahead).any())
 
     def goal_distance(self) -> float | None:
         if self.goal is None or self.pose is None:
