@@ -44,7 +44,14 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
-from ganav_core.bench.latency_figures import COUNTERS, loss_figures, merge_phases, phase_figures, side_by_side
+from ganav_core.bench.latency_figures import (
+    COUNTERS,
+    latency_budget,
+    loss_figures,
+    merge_phases,
+    phase_figures,
+    side_by_side,
+)
 from ganav_core.errors import GanavError
 from ganav_core.paths import params_dir
 
@@ -55,6 +62,7 @@ PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
 PROFILES = ("with", "without")  # the shipped large-frames profile, or none (Fast DDS's defaults)
 SEGMENTATION_STATUS = "ganav/segmentation_node"
 PLANNER_STATUS = "ganav/planner_node"
+COSTMAP_STATUS = "ganav/costmap_node"
 COMMAND_TYPES = ("geometry_msgs/msg/TwistStamped", "geometry_msgs/msg/Twist")
 
 
@@ -190,6 +198,7 @@ class Probe:
         self.planner_state = ""
         self._lock = threading.Lock()
         self.segmentation: list[tuple[int, dict[str, str]]] = []  # (stamp ns, values) of its /diagnostics
+        self.node_values: dict[str, dict[str, str]] = {}  # the costmap's and planner's latest /diagnostics
         n.create_subscription(Image, "/ganav/groups", lambda d: self.groups.append((time.time_ns(), _stamp_of(d))),
                               sensor, raw=True)
         n.create_subscription(OccupancyGrid, "/ganav/costmap",
@@ -208,6 +217,9 @@ class Probe:
                     self.segmentation.append((stamp, {kv.key: kv.value for kv in status.values}))
             elif status.name == PLANNER_STATUS:
                 self.planner_state = next((kv.value for kv in status.values if kv.key == "state"), "")
+            if status.name in (COSTMAP_STATUS, PLANNER_STATUS):
+                with self._lock:
+                    self.node_values[status.name] = {kv.key: kv.value for kv in status.values}
 
     def listen_to_commands(self) -> bool:
         """Subscribe /cmd_vel as the type the planner publishes it (TwistStamped or Twist), once the
@@ -378,13 +390,17 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
         figures = phase_figures(probe.frames, probe.groups, probe.costmaps, probe.commands, first, last)
         results.append({"rate_hz": rate, **figures, **loss_figures(figures["frames"], before, after)})
     by_rate = {str(rate): merge_phases([r for r in results if r["rate_hz"] == rate]) for rate in rates}
+    costmap_values, planner_values = (probe.node_values.get(k, {}) for k in (COSTMAP_STATUS, PLANNER_STATUS))
+    for figures in by_rate.values():
+        figures["budget"] = latency_budget(figures, final, costmap_values, planner_values)
     return {"robot": cfg.robot, "camera": camera_name, "encoding": camera.encoding, "width": camera.width,
             "height": camera.height, "image_bytes": len(templates["image"]),
             "profile": "with" if profile_file else "without", "profiles_file": profile_file,
             "publication_mode": os.environ.get("RMW_FASTRTPS_PUBLICATION_MODE", ""),
             "command_type": probe.command_type, "rates_hz": rates, "phase_s": cfg.phase_s, "rounds": cfg.rounds,
             "domain": os.environ.get("ROS_DOMAIN_ID"), "node_params": seg_params, "phases": results,
-            "by_rate": by_rate, "segmentation_node": final, "planner_state": probe.planner_state,
+            "by_rate": by_rate, "segmentation_node": final, "costmap_node": costmap_values,
+            "planner_node": planner_values, "planner_state": probe.planner_state,
             "load_average": load}
 
 
@@ -459,6 +475,11 @@ def print_report(result: dict) -> None:
             print(f"{label:>17}{float(rate):>5g}Hz" + "".join(f"{c:>8}" for c in _cells(with_) + _cells(without)))
         for s in stacks:
             print(f"segmentation_node after {s['camera']} ({s['profile']} profile): {s['segmentation_node']}")
+            for rate, figures in s["by_rate"].items():
+                b = figures.get("budget") or {}
+                parts = ", ".join(f"{k} {_fmt(v)}" for k, v in (b.get("stages_ms") or {}).items())
+                print(f"  {float(rate):g} Hz budget (medians, ms): {parts}; camera to /cmd_vel "
+                      f"{_fmt(b.get('camera_to_cmd_vel_ms'))} = {_fmt(b.get('ratio_to_inference'), 2)} x inference")
     replay = result.get("replay")
     if replay:
         print(f"Bag replay --max into a recorder: {replay['messages']} messages of {replay['bag_duration_s']:.1f} s "

@@ -19,6 +19,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import sys
+import time
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -29,7 +30,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Empty, Float32
 
-from ganav_core.monitor import DiagnosticLevel, StreamHealth
+from ganav_core.monitor import DiagnosticLevel, LatencyWindow, StreamHealth
 from ganav_core.planner import Navigator, NavigatorState
 from ganav_core.planner.navigator import IDLE, MOVING, IdleCommands
 from ganav_core.planner.schedule import CommandSchedule
@@ -228,8 +229,10 @@ class PlannerNode(Node):
 
     def _control(self) -> None:
         self.schedule.controlled(self._now())
+        start = time.perf_counter()
         try:
             cmd = self.nav.control(self._now())
+            self.inputs.latencies.setdefault("control", LatencyWindow()).add(time.perf_counter() - start)
             v, w, state, detail, clear = cmd.v, cmd.w, cmd.state, cmd.detail, cmd.clear_radius
         except Exception as exc:  # stop, report, keep running
             self._bad("control", f"{type(exc).__name__}: {exc}")
@@ -293,7 +296,9 @@ class PlannerNode(Node):
                   "linear_cmd": self._last_cmd[0], "angular_cmd": self._last_cmd[1],
                   "cmd_rate_hz": self.commands.rate_hz(), "cmd_type": self.command_type,
                   "cmd_vel_wrong_type_subscribers": self._wrong_type_subscribers, "replans": self._replans,
-                  "replan_ms": nav.last_replan_s * 1e3, "path_length_m": self._path_length, "bad_messages": bad}
+                  "replan_ms": nav.last_replan_s * 1e3, "path_length_m": self._path_length, "bad_messages": bad,
+                  **{f"replans_{why}": n for why, n in self.schedule.reasons.items()},
+                  **{key: value for key, value in snap.items() if key.startswith("control.")}}
         if nav.costmap_time is not None:
             values["costmap_age_s"] = now - nav.costmap_time
         if nav.odometry_time is not None:

@@ -97,6 +97,7 @@ class SegmentationNode(Node):
                     self.get_logger().error(f"frame failed: {type(exc).__name__}: {exc}")
 
     def _process(self, msg, received: float) -> None:
+        begun = time.perf_counter()  # received -> begun: the frame waited for the one before it
         rgb = self._convert(msg)
         start = time.perf_counter()
         mask = self.segmenter(rgb)
@@ -110,7 +111,7 @@ class SegmentationNode(Node):
         # end_to_end: from the camera stamp (meaningful on live or /clock time); in_node: from receipt.
         stamp = conversions.stamp_to_seconds(msg.header.stamp)
         self.health.on_output(inference=inference, in_node=time.perf_counter() - received,
-                              end_to_end=now.nanoseconds * 1e-9 - stamp)
+                              end_to_end=now.nanoseconds * 1e-9 - stamp, wait=begun - received, decode=start - begun)
 
     def _publish_diagnostics(self) -> None:
         snap = self.health.snapshot()

@@ -153,13 +153,31 @@ def _stack_section(results: dict, key: str = "stack", title: str = "Stack latenc
               "- unanswered: frames without a /ganav/groups answer (lost ones and those the node replaced by a newer "
               "frame before segmenting them: it keeps only the newest);",
               "- latency: the first /cmd_vel after the first costmap that followed the frame's group mask, minus "
-              "the frame's stamp (it includes the costmap's 5 Hz publishing and the planner's 10 Hz control "
-              "tick).", ""]
+              "the frame's stamp (the costmap publishes right after a mask and the planner commands on each "
+              "costmap, so no timer is waited for).", ""]
     figures = ("lost %", "unanswered %", "median ms", "p95 ms")
     header = ["camera", "rate", *(f"profile: {f}" for f in figures), *(f"no profile: {f}" for f in figures)]
     rows = [[camera, f"{float(rate):g} Hz", *_stack_cells(with_), *_stack_cells(without)]
             for camera, rate, with_, without in _stack_rows(stacks)]
-    return lines + _table(header, rows) + [""]
+    return lines + _table(header, rows) + [""] + _budget_lines(stacks)
+
+
+def _budget_lines(stacks: list[dict]) -> list[str]:
+    """Where a frame's time goes (with the profile), from the probe's legs and the nodes' own timings."""
+    rows, stages = [], None
+    for camera, rate, with_, _ in _stack_rows(stacks):
+        budget = with_.get("budget") if with_ else None
+        if not budget:
+            continue
+        stages = stages or list(budget["stages_ms"])
+        rows.append([camera, f"{float(rate):g} Hz", *(_f(budget["stages_ms"].get(k), 0) for k in stages),
+                     _f(budget["camera_to_cmd_vel_ms"], 0), _f(budget["ratio_to_inference"], 2)])
+    if not rows:
+        return []
+    return (["Where a frame's time goes, with the profile (medians in ms: the probe's legs camera -> mask -> "
+             "costmap -> /cmd_vel split by the nodes' own /diagnostics timings; medians of separate stages need "
+             "not add up exactly):", ""]
+            + _table(["camera", "rate", *stages, "camera to /cmd_vel", "x inference"], rows) + [""])
 
 
 def _costmap_planner_section(results: dict) -> list[str]:

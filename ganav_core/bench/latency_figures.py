@@ -6,6 +6,8 @@ costmap that arrived after its group mask, minus the frame's stamp.
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 COUNTERS = ("received", "processed", "dropped", "lost")  # segmentation_node's /diagnostics counters
@@ -82,3 +84,44 @@ def side_by_side(stacks: list[dict], label) -> list[tuple[str, str, dict, dict]]
         for rate, figures in s["by_rate"].items():
             rows.setdefault((label(s), rate), {})[s["profile"]] = figures
     return [(camera, rate, got.get("with", {}), got.get("without", {})) for (camera, rate), got in rows.items()]
+
+
+def _number(values: dict, key: str) -> float | None:
+    try:
+        value = float(values[key])
+    except (KeyError, TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
+
+
+def latency_budget(figures: dict, segmentation: dict, costmap: dict, planner: dict) -> dict:
+    """Where a frame's time goes, in median ms: the probe's arrival times (camera stamp -> group mask ->
+    costmap -> /cmd_vel) split by the nodes' own timings from their /diagnostics (the segmentation
+    node's wait for the frame before, decode and inference and its whole in-node time, the mask's
+    projection and fusion, the costmap's publish, the controller).
+    Medians of separate stages need not add up exactly; a stage a node did not report is None."""
+    inference = _number(segmentation, "inference.median_ms")
+    in_node = _number(segmentation, "in_node.median_ms")
+    wait, decode = _number(segmentation, "wait.median_ms"), _number(segmentation, "decode.median_ms")
+    mask_update = _number(costmap, "mask_update.median_ms")
+    publish = _number(costmap, "publish.median_ms")
+    control = _number(planner, "control.median_ms")
+    to_groups, to_costmap, to_command, total = (figures.get(k, {}).get("median_ms") for k in (
+        "camera_to_groups", "groups_to_costmap", "costmap_to_cmd_vel", "camera_to_cmd_vel"))
+
+    def minus(a, *b):
+        return None if a is None or any(x is None for x in b) else a - sum(b)
+
+    stages = {"camera and mask transport": minus(to_groups, in_node),
+              "wait for the segmenter": wait,
+              "decode": decode,
+              "inference": inference,
+              "mask publish": minus(in_node, wait, decode, inference) if wait is not None else None,
+              "projection and fusion": mask_update,
+              "costmap publish": publish,
+              "mask and costmap transport": minus(to_costmap, mask_update, publish),
+              "control": control,
+              "command transport": minus(to_command, control)}
+    ratio = total / inference if total is not None and inference else None
+    return {"stages_ms": stages, "camera_to_cmd_vel_ms": total, "inference_ms": inference,
+            "ratio_to_inference": ratio}
