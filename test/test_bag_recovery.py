@@ -13,7 +13,7 @@ from mcap.stream_reader import StreamReader
 
 from ganav_core.bags import messages as m
 from ganav_core.bags.io import read_messages, summarize_bag
-from ganav_core.bags.mcap_file import McapWriter
+from ganav_core.bags.mcap_writer import McapWriter
 from ganav_core.bags.recording import BagRecording, RecordingConfig
 from ganav_core.bags.salvage import SalvagedBag, recover_bag, reindex_bag
 from ganav_core.errors import ConfigError, GanavError
@@ -248,7 +248,7 @@ class DiskFull(io.RawIOBase):
 
 
 def test_a_full_disk_stops_with_one_error_and_leaves_a_readable_bag(tmp_path, monkeypatch):
-    import ganav_core.bags.mcap_file as mcap_file
+    import ganav_core.bags.mcap_writer as mcap_file
 
     real_open = Path.open
 

@@ -17,7 +17,7 @@ from pathlib import Path
 import yaml
 
 from ..errors import ConfigError, GanavError
-from .mcap_file import McapWriter
+from .mcap_writer import McapWriter
 
 ROSBAG2_VERSION = 9
 
