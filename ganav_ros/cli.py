@@ -9,10 +9,13 @@ from ganav_core.errors import GanavError
 
 
 def _replay(args) -> int:
+    from ganav_core.bags.recording import RecordingConfig
+
     from .replay import replay
 
     report = replay(args.bag, rate=args.rate, max_speed=args.max, topics=args.topics, record=args.record,
                     record_topics=args.record_topics, wait=args.wait, settle=args.settle,
+                    record_config=RecordingConfig(chunk_age=args.record_chunk_age).validate(),
                     progress=not args.quiet, clock=args.clock, remap=args.remap, namespace=args.namespace,
                     strip_namespace=args.strip_namespace, start_offset=args.start_offset,
                     duration=args.duration, passes=None if args.loop else 1)
@@ -120,6 +123,8 @@ def build_parser() -> argparse.ArgumentParser:
                                                        "Ctrl-C or SIGTERM")
     p.add_argument("--record", metavar="OUT", help="record into this new rosbag2 folder (MCAP storage)")
     p.add_argument("--record-topics", nargs="+", metavar="T", default=[], help="topics to record")
+    p.add_argument("--record-chunk-age", type=float, default=1.0, metavar="SEC",
+                   help="the recording writes a chunk out once its oldest message is this old (default 1)")
     p.add_argument("--wait", type=float, default=3.0, help="seconds to wait for subscribers/publishers (default 3)")
     p.add_argument("--settle", type=float, default=1.0, help="seconds to keep recording after the last message")
     p.add_argument("--clock", action="store_true", help="publish the bag time on /clock (for use_sim_time)")

@@ -121,7 +121,8 @@ def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: 
            record: str | Path | None = None, record_topics: list[str] | None = None, wait: float = 3.0,
            settle: float = 1.0, progress: bool = True, clock: bool = False, log=print,
            remap: list[str] | tuple = (), namespace: str | None = None, strip_namespace: str | None = None,
-           start_offset: float = 0.0, duration: float | None = None, passes: int | None = 1) -> ReplayReport:
+           start_offset: float = 0.0, duration: float | None = None, passes: int | None = 1,
+           record_config=None) -> ReplayReport:
     """Play `bag`; see the module docstring. Returns what was published and recorded."""
     if not max_speed and rate <= 0:
         raise GanavError(f"--rate must be positive, got {rate}")
@@ -184,7 +185,8 @@ def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: 
             clock_pub = node.create_publisher(Clock, "/clock", 10)
         if record:
             recorder = Recorder(node, Path(record),
-                                _topic_types(node, reader, list(record_topics or []), wait, report.names))
+                                _topic_types(node, reader, list(record_topics or []), wait, report.names),
+                                config=record_config)
         _wait_for_subscribers(publishers, wait)
         total = sum(c.msgcount for c in chosen)
         end = reader.end_time if window[1] is None else min(reader.end_time, window[1])
