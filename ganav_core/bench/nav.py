@@ -46,6 +46,11 @@ def add_arguments(p) -> None:
                         "never resized (default 320 240: the node's 2-core setting; 640 480 is the shipped "
                         "checkpoint's own input, ~4x the segmentation and rendering time)")
     p.add_argument("--camera-rate", type=float, default=5.0, help="Hz of segmentation and mask updates (default 5)")
+    p.add_argument("--latency", default="0", metavar="measured|SECONDS",
+                   help="compute time in the loop: 0 (default: the world waits for each mask and command), "
+                        "measured (a mask takes effect the segmentation's wall time after its frame, a command "
+                        "the planner's wall time after its inputs), or a fixed delay in seconds from each frame to "
+                        "its mask going into the costmap")
     p.add_argument("--goal-fraction", type=float, default=1.0,
                    help="goal at this fraction of the expert route (default 1: the world's goal)")
     p.add_argument("--out", default=None, help="folder for the trajectory PNGs (default: the --json file's, or none)")
@@ -66,7 +71,8 @@ def build_run_inputs(args):
         raise GanavError("--threads must be at least 1")
     size = {"camera_width": args.camera_size[0], "camera_height": args.camera_size[1]} if args.camera_size else {}
     config = load_config(TrialConfig, {**size, "camera_rate": args.camera_rate, "projection": args.projection,
-                                       "goal_route_fraction": args.goal_fraction}, where="bench nav")
+                                       "goal_route_fraction": args.goal_fraction, **latency_settings(args.latency)},
+                         where="bench nav")
     specs = {}
     for planner, path in ((GANAV, args.checkpoint), (SEGFORMER, args.segformer_checkpoint)):
         if planner not in planners:
@@ -79,6 +85,27 @@ def build_run_inputs(args):
                                        input_size=(config.camera_height, config.camera_width))
     missing = None if SEGFORMER in planners else NO_SEGFORMER
     return planners, specs, config, missing, truth_grouping(args) if TRUTH in planners else None
+
+
+def latency_settings(value: str) -> dict:
+    """--latency measured|SECONDS -> TrialConfig's latency and latency_s."""
+    if str(value).strip().lower() == "measured":
+        return {"latency": "measured"}
+    try:
+        seconds = float(value)
+    except ValueError:
+        raise GanavError(f"--latency must be 'measured' or seconds (0 .. 5), got {value!r}") from None
+    if not 0.0 <= seconds <= 5.0:
+        raise GanavError(f"--latency must be 'measured' or seconds (0 .. 5), got {value!r}")
+    return {"latency": "fixed", "latency_s": seconds} if seconds > 0 else {"latency": "none"}
+
+
+def latency_text(config) -> str:
+    if config.latency == "measured":
+        return "measured (masks after the segmentation's wall time, commands after the planner's)"
+    if config.latency == "fixed":
+        return f"{config.latency_s:g} s from each frame to its mask"
+    return "none (the world waits for each mask and command)"
 
 
 def truth_grouping(args):
@@ -129,7 +156,7 @@ def run(args) -> int:
     print(f"\nNavigation in the synthetic worlds: {args.robot}, {args.trials} trials per scenario (seeds {args.seed}.."
           f"{args.seed + args.trials - 1}), camera {config.camera_width}x{config.camera_height} at "
           f"{config.camera_rate:g} Hz, LiDAR {config.lidar_rate:g} Hz"
-          + (f"; ground truth grouped by {truth.name}" if truth else ""))
+          + (f"; ground truth grouped by {truth.name}" if truth else "") + f"; latency {latency_text(config)}")
     print(format_table(run_, summary, missing))
     print(format_outcomes(run_, summary) + "\n")
     print(format_failure_causes(run_) + "\n")

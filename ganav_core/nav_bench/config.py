@@ -53,6 +53,11 @@ class TrialConfig:
     # The costmap is params/costmap.yaml's (the node's); this overrides its mask projection when set.
     projection: Literal["flat", "elevation"] | None = None
     input_timeout: float = field(default=0.5, metadata={"min": 0.05, "max": 10.0})  # s (the planner node's)
+    # Compute time in the loop: "none" (the world waits for each mask and command), "measured" (a mask
+    # takes effect the segmentation's wall time after its frame, a command the planner's after its
+    # inputs), "fixed" (each mask takes effect latency_s after its frame; commands at once).
+    latency: Literal["none", "measured", "fixed"] = "none"
+    latency_s: float = field(default=0.0, metadata={"min": 0.0, "max": 5.0})
     # The trial ends unsuccessfully after time_limit_factor x (straight-line distance / cruise speed) + 30 s,
     # after no_path_limit s of uninterrupted "no path", when the navigator gives up after its recovery
     # behaviours, or when the robot moved less than stuck_distance metres in the last stuck_time seconds

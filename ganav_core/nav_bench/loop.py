@@ -150,6 +150,8 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
     no_path_since = None
     watch = FailureWatch(world, costmap.config.resolution, planner_config.search, config)
     gate = PublishGate(config.max_costmap_rate)
+    masks_waiting: deque = deque()  # (time it takes effect, mask, its frame's stamp, odometry pose)
+    commands_waiting: deque = deque()  # (time it takes effect, v, w)
     commands = CommandSchedule(config.control_rate, config.replan_rate, config.max_replan_rate)
     new_mask = False
     events: list = []
@@ -173,10 +175,14 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
                 false_regions.append(0 if forbidden is None else false_forbidden_regions(
                     mask, truth, forbidden, config.forbidden_min_pixels))
             c2 = time.perf_counter()
-            costmap.update_mask(mask, stamp_ns, odom_matrix)
             stage["render"] += c1 - c0
             stage["segment"] += c2 - c1
-            stage["costmap"] += time.perf_counter() - c2
+            masks_waiting.append((t + _delay(config, c2 - c1), mask, stamp_ns, odom_matrix))
+        while masks_waiting and masks_waiting[0][0] <= t + 1e-9:  # its segmentation is done: it goes in
+            _, mask, mask_stamp, mask_pose = masks_waiting.popleft()
+            c0 = time.perf_counter()
+            costmap.update_mask(mask, mask_stamp, mask_pose)  # stamped and posed at its frame, as the node
+            stage["costmap"] += time.perf_counter() - c0
             fresh = True
             new_mask = True
         if schedule.lidar_due(tick):
@@ -208,8 +214,9 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
                 nav.replan(t)
             commands.controlled(t)
             cmd = nav.control(t)
-            stage["planner"] += time.perf_counter() - c0
-            command = (cmd.v, cmd.w)
+            spent = time.perf_counter() - c0
+            stage["planner"] += spent
+            commands_waiting.append((t + (spent if config.latency == "measured" else 0.0), cmd.v, cmd.w))
             if cmd.clear_radius > 0:  # a recovery behaviour: what the costmap node does on ganav/clear_costmap
                 costmap.clear_outside(cmd.clear_radius)
                 fresh = True
@@ -232,6 +239,8 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
             if t >= limit_s:
                 result.outcome = TrialOutcome.TIMEOUT
                 break
+        while commands_waiting and commands_waiting[0][0] <= t + 1e-9:  # computed: the robot gets it
+            command = commands_waiting.popleft()[1:]
         events = session.step(command[0], command[1], dt)
         if events:
             result.events += [f"{e.time:.2f} s {e.kind} at ({e.x:.1f}, {e.y:.1f}) {e.detail}".rstrip() for e in events]
@@ -486,6 +495,13 @@ class TruthLabeller:
 
     def __call__(self, class_ids: np.ndarray) -> np.ndarray:
         return self._lut[class_ids]
+
+
+def _delay(config: TrialConfig, segment_wall_s: float) -> float:
+    """Simulated seconds from a frame to its mask going into the costmap."""
+    if config.latency == "measured":
+        return segment_wall_s
+    return config.latency_s if config.latency == "fixed" else 0.0
 
 
 def _stuck(xyz: list, t: float, config: TrialConfig, physics_rate: int) -> bool:
