@@ -138,19 +138,12 @@ def record(out: str | Path, topics: list[str], config: RecordingConfig, duration
            log=print) -> tuple[dict[str, int], str]:
     """Record `topics` from the live graph until Ctrl-C / SIGTERM or `duration` s; topics are
     subscribed as their publishers appear. Returns (counts, error line or "")."""
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.signals import SignalHandlerOptions
+    from .tool_node import SpunNode
 
     log(prepare_node_environment(default_profile=True).describe())
     undo = stop_on_signals()  # ours, not rclpy's: a signal must reach the finally below and close the bag
-    context = rclpy.Context()
-    rclpy.init(context=context, signal_handler_options=SignalHandlerOptions.NO)
-    node = rclpy.create_node("ganav_record", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
+    spun = SpunNode("ganav_record", rclpy_signals=False)
+    node = spun.node
     recorder = None
     try:
         recorder = Recorder(node, Path(out), {}, config=config)
@@ -172,9 +165,6 @@ def record(out: str | Path, topics: list[str], config: RecordingConfig, duration
     finally:
         if recorder is not None:
             recorder.close()
-        executor.shutdown()
-        spinner.join(5.0)  # a spin thread still waiting when the context goes aborts the process
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+        spun.close()
         undo()
     return (recorder.counts if recorder else {}), (recorder.error if recorder else "")

@@ -29,6 +29,7 @@ from ganav_core.errors import GanavError
 
 from .dds import prepare_node_environment
 from .record import Recorder
+from .tool_node import SpunNode
 
 
 @dataclass
@@ -145,18 +146,11 @@ def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: 
         reader.close()
         raise
     log(prepare_node_environment(default_profile=True).describe())
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     report = ReplayReport()
-    context = rclpy.Context()
-    rclpy.init(context=context)
-    node = rclpy.create_node("ganav_replay", context=context)
-    executor = SingleThreadedExecutor(context=context)
-    executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
+    spun = SpunNode("ganav_replay")
+    node = spun.node
     recorder = None
     bar = None
     wall0 = time.monotonic()
@@ -225,10 +219,7 @@ def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: 
             recorder.close()
             report.recorded = dict(recorder.counts)
         reader.close()
-        executor.shutdown()
-        spinner.join(5.0)  # a spin thread still waiting when the context goes aborts the process
-        node.destroy_node()
-        rclpy.shutdown(context=context)
+        spun.close()
     return report
 
 
