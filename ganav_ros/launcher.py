@@ -12,7 +12,6 @@ import os
 import selectors
 import signal
 import subprocess
-import threading
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -20,6 +19,7 @@ from typing import Any
 
 from .dds import DdsSettings, pin_to_localhost, user_environment
 from .stack import NodeDescription, stack_nodes
+from .tool_node import interrupt_on
 
 
 def stack_spec(robot: str = "jackal", sim: str | None = None, seed: int = 1,
@@ -133,7 +133,9 @@ def launch(robot: str = "jackal", sim: str | None = None, seed: int = 1, params_
             echo(spec.command_line())
         return 0
     stack = Stack(specs, echo, env={**os.environ, **add}, dds=settings)
-    restore = _stop_on_sigterm()
+    # SIGTERM (systemd, docker stop) stops the nodes like Ctrl-C: they run in sessions of their own,
+    # so they would outlive a launcher that simply died.
+    restore = interrupt_on(signal.SIGTERM)
     try:
         stack.start()
         dead, code = stack.run()
@@ -149,16 +151,3 @@ def launch(robot: str = "jackal", sim: str | None = None, seed: int = 1, params_
             echo(f"    {line}")
         return code if code > 0 else 1
     return 0
-
-
-def _stop_on_sigterm():
-    """SIGTERM (systemd, docker stop) stops the nodes like Ctrl-C: they run in sessions of their
-    own, so they would outlive a launcher that simply died. Returns the undo."""
-    if threading.current_thread() is not threading.main_thread():
-        return lambda: None
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, interrupt)
-    return lambda: signal.signal(signal.SIGTERM, previous)

@@ -121,27 +121,15 @@ class Recorder:
             self.error = str(exc)
 
 
-def stop_on_signals():
-    """SIGINT and SIGTERM (systemd, docker stop, a supervisor) end the command like Ctrl-C, so the
-    recording is closed. Returns the undo."""
-    if threading.current_thread() is not threading.main_thread():
-        return lambda: None
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    previous = {s: signal.signal(s, interrupt) for s in (signal.SIGTERM, signal.SIGINT)}
-    return lambda: [signal.signal(s, h) for s, h in previous.items()]
-
-
 def record(out: str | Path, topics: list[str], config: RecordingConfig, duration: float = 0.0,
            log=print) -> tuple[dict[str, int], str]:
     """Record `topics` from the live graph until Ctrl-C / SIGTERM or `duration` s; topics are
     subscribed as their publishers appear. Returns (counts, error line or "")."""
-    from .tool_node import SpunNode
+    from .tool_node import SpunNode, interrupt_on
 
     log(prepare_node_environment(default_profile=True).describe())
-    undo = stop_on_signals()  # ours, not rclpy's: a signal must reach the finally below and close the bag
+    # Ours, not rclpy's: a signal must reach the finally below and close the bag.
+    undo = interrupt_on(signal.SIGINT, signal.SIGTERM)
     spun = SpunNode("ganav_record", rclpy_signals=False)
     node = spun.node
     recorder = None

@@ -19,7 +19,6 @@ from __future__ import annotations
 import importlib
 import math
 import signal
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,7 +28,7 @@ from ganav_core.errors import GanavError
 
 from .dds import prepare_node_environment
 from .record import Recorder
-from .tool_node import SpunNode
+from .tool_node import SpunNode, interrupt_on
 
 
 @dataclass
@@ -154,7 +153,7 @@ def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: 
     recorder = None
     bar = None
     wall0 = time.monotonic()
-    sigterm = _interrupt_on_sigterm()
+    restore_sigterm = interrupt_on(signal.SIGTERM)  # as Ctrl-C: the recording is closed
     try:
         qos = QoSProfile(depth=100, history=HistoryPolicy.KEEP_ALL if max_speed else HistoryPolicy.KEEP_LAST,
                          reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.VOLATILE)
@@ -211,7 +210,7 @@ def replay(bag: str | Path, rate: float = 1.0, max_speed: bool = False, topics: 
     except KeyboardInterrupt:
         report.interrupted = True
     finally:
-        _restore_sigterm(sigterm)
+        restore_sigterm()
         report.wall_s = time.monotonic() - wall0
         if bar is not None:
             bar.close()
@@ -272,22 +271,6 @@ def _window(reader, start_offset: float, duration: float | None) -> tuple[int, i
 def _window_text(reader, window) -> str:
     start, stop = ((t - reader.start_time) * 1e-9 if t is not None else None for t in window)
     return f"{start:.3f} s to {'the end' if stop is None else f'{stop:.3f} s'} of the bag"
-
-
-def _interrupt_on_sigterm():
-    """SIGTERM as Ctrl-C while replaying (the recording is closed); the previous handler, to restore."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    return (signal.signal(signal.SIGTERM, interrupt),)
-
-
-def _restore_sigterm(previous) -> None:
-    if previous is not None:
-        signal.signal(signal.SIGTERM, previous[0] if previous[0] is not None else signal.SIG_DFL)
 
 
 def _wait_for_subscribers(publishers: dict, timeout: float) -> None:

@@ -2,7 +2,22 @@
 thread, and shut down in the order that never aborts the process."""
 from __future__ import annotations
 
+import signal
 import threading
+
+
+def interrupt_on(*signals: int):
+    """These signals (SIGTERM from systemd or `docker stop`, ...) raise KeyboardInterrupt in the main
+    thread like Ctrl-C, so a command's `finally` closes what it holds. Returns the undo; off the
+    main thread (where Python cannot set handlers) nothing changes."""
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = {s: signal.signal(s, interrupt) for s in signals}
+    return lambda: [signal.signal(s, h if h is not None else signal.SIG_DFL) for s, h in previous.items()]
 
 
 class SpunNode:

@@ -154,9 +154,13 @@ class BagRecording:
 
     def _open_file(self) -> None:
         name = f"{self.folder.name}_{len(self.files)}.mcap"
-        self._guard(lambda: setattr(self, "_writer", McapWriter(
-            self.folder / name, library="ganav_ros", compression="" if self.config.compression == "none" else "zstd",
-            chunk_size=self.config.chunk_size, chunk_age=self.config.chunk_age, fsync=self.config.fsync)))
+        cfg = self.config
+
+        def open_writer() -> None:
+            self._writer = McapWriter(self.folder / name, library="ganav_ros", chunk_size=cfg.chunk_size,
+                                      compression="" if cfg.compression == "none" else "zstd",
+                                      chunk_age=cfg.chunk_age, fsync=cfg.fsync)
+        self._guard(open_writer)
         self.files.append(FileInfo(name))
         self._channels = {}
         for topic in self.topics.values():

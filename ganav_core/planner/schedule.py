@@ -41,8 +41,8 @@ class PublishGate:
 
 @dataclass
 class CommandSchedule:
-    """Call `costmap_arrived` / `odometry_arrived` on inputs, then `replan_due` / `control_due` and
-    `replanned` / `controlled` when acting (new odometry and the timer only need a `control_due` call)."""
+    """Call `costmap_arrived` on a new costmap, then `replan_due` / `control_due` (on every input and
+    the timer) and `replanned` / `controlled` when acting."""
 
     control_rate: float
     replan_rate: float
