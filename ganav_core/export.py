@@ -17,13 +17,18 @@ OUTPUT_NAME = "logits"
 OPSET = 17
 
 
-def export_onnx(model: nn.Module, path: str | Path, height: int, width: int) -> Path:
-    """Trace `model` (eval mode, batch 1, fixed height x width) into an ONNX file at `path`."""
+def export_onnx(model: nn.Module, path: str | Path, height: int, width: int, head_resolution: bool = False) -> Path:
+    """Trace `model` (eval mode, batch 1, fixed height x width) into an ONNX file at `path`: logits at
+    the input size, or with `head_resolution` (a Segmentor) at its decode head's, before upsampling."""
     if height <= 0 or width <= 0:
         raise GanavError(f"export: the input size must be positive, got {height}x{width}")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     model = model.eval()
+    if head_resolution:
+        from .model.segmentor import HeadLogits
+
+        model = HeadLogits(model).eval()
     dummy = torch.zeros(1, 3, height, width)
     tmp = path.with_name(path.name + ".partial")
     # The TorchScript exporter is quick and exact for this graph; its tracer warnings (Python-level

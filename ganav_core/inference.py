@@ -51,9 +51,14 @@ def file_digest(path: Path, length: int = 12) -> str:
     return digest.hexdigest()[:length]
 
 
+# Bumped whenever the exported inference graph changes, so caches of an older graph are not reused.
+ONNX_GRAPH_VERSION = 2
+
+
 def onnx_cache_path(checkpoint: Path, height: int, width: int) -> Path:
-    """`<checkpoint stem>.<sha256[:12]>.<H>x<W>.onnx` beside the checkpoint, or in ~/.cache/ganav."""
-    name = f"{checkpoint.stem}.{file_digest(checkpoint)}.{height}x{width}.onnx"
+    """`<checkpoint stem>.<sha256[:12]>.<H>x<W>.g<graph version>.onnx` beside the checkpoint, or in
+    ~/.cache/ganav."""
+    name = f"{checkpoint.stem}.{file_digest(checkpoint)}.{height}x{width}.g{ONNX_GRAPH_VERSION}.onnx"
     if os.access(checkpoint.parent, os.W_OK):
         return checkpoint.parent / name
     cache = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache")) / "ganav"
@@ -76,7 +81,8 @@ class Segmenter:
 
     def __init__(self, checkpoint: str | Path | None = None, backend: Backend = "torch", device: str = "cpu",
                  input_size: tuple[int, int] | None = None, threads: int | None = None,
-                 expected_grouping: Grouping | None = None, fp16: bool | None = None) -> None:
+                 expected_grouping: Grouping | None = None, fp16: bool | None = None,
+                 onnx_model: str | Path | None = None) -> None:
         path = Path(checkpoint) if checkpoint else default_checkpoint()
         ck: Checkpoint = load_checkpoint(path)
         if "grouping" not in ck.meta:
@@ -103,11 +109,17 @@ class Segmenter:
         elif backend == "onnxruntime":
             from .export import export_onnx, onnx_session
 
-            onnx_path = onnx_cache_path(path, *self.input_size)
-            if not onnx_path.is_file():
-                export_onnx(ck.build(), onnx_path, *self.input_size)
+            # `onnx_model`: a graph of this checkpoint made elsewhere (an int8 one, ganav_core.quantize)
+            # for the input size; its logits may be at any resolution, they are upsampled from there.
+            onnx_path = Path(onnx_model) if onnx_model else onnx_cache_path(path, *self.input_size)
+            if onnx_model is None and not onnx_path.is_file():
+                export_onnx(ck.build(), onnx_path, *self.input_size, head_resolution=True)
             providers = ["CUDAExecutionProvider", "CPUExecutionProvider"] if self.device.type == "cuda" else None
             self._session = onnx_session(onnx_path, threads or 0, providers)
+            shape = list(self._session.get_inputs()[0].shape)
+            if shape != [1, 3, *self.input_size]:
+                raise GanavError(f"{onnx_path}: the graph takes input {shape}, not [1, 3, {self.input_size[0]}, "
+                                 f"{self.input_size[1]}] (the input size)")
             self.onnx_path = onnx_path
             self.model = None
         else:
@@ -146,7 +158,8 @@ class Segmenter:
         return self._input
 
     def network_logits(self, rgb: np.ndarray) -> np.ndarray:
-        """(G, h, w) float32 logits at the network's input size."""
+        """(G, h, w) float32 logits at the decode head's resolution (1/16 of the input for r16): one
+        bilinear upsampling from here to the camera frame, not one to the input size and another."""
         x = self.preprocess(rgb)
         if self._session is not None:
             from .export import run_onnx
@@ -154,7 +167,7 @@ class Segmenter:
             return run_onnx(self._session, x)[0]
         tensor = torch.from_numpy(x).to(self.device)
         with torch.inference_mode():
-            return self.model(tensor.half() if self._half else tensor)[0].float().cpu().numpy()
+            return self.model.head_logits(tensor.half() if self._half else tensor)[0].float().cpu().numpy()
 
     def logits(self, rgb: np.ndarray) -> np.ndarray:
         """(H, W, G) float32 logits at the image's resolution."""

@@ -35,6 +35,8 @@ def add_arguments(p) -> None:
     p.add_argument("--skip", nargs="+", default=[], choices=PARTS, metavar="PART",
                    help=f"parts to leave out, of {', '.join(PARTS)}")
     p.add_argument("--quick", action="store_true", help="a tiny configuration (for tests): figures are rough")
+    p.add_argument("--baseline", metavar="DIR", help="a checkout of earlier code (`git worktree add DIR REV`): "
+                   "the model and Segmenter parts time it interleaved with this one, before beside after")
 
 
 def call_benchmark(name: str, argv: list[str], parts_dir: Path) -> tuple[dict, str]:
@@ -63,7 +65,7 @@ def _part(name: str, results: dict, timings: dict, fn, *a) -> None:
     print(f"[bench all] {name}: {timings[name]:.0f} s{failed}", flush=True)
 
 
-def model_part(variants: list[str], quick: bool, parts_dir: Path) -> dict:
+def model_part(variants: list[str], quick: bool, parts_dir: Path, baseline: str | None = None) -> dict:
     from ..model import build_model
     from ..model.complexity import count_complexity
 
@@ -76,6 +78,7 @@ def model_part(variants: list[str], quick: bool, parts_dir: Path) -> dict:
     for size in MODEL_SIZES:
         argv = ["--variant", *variants, "--size", str(size[0]), str(size[1])]
         argv += ["--rounds", "1", "--iterations", "1"] if quick else ["--rounds", "3"]  # 3: the 15-minute budget
+        argv += ["--baseline", baseline] if baseline else []
         data, text = call_benchmark("model", argv, parts_dir)
         speed[f"{size[0]}x{size[1]}"] = {"results": data["results"], "printed": text, "threads": data["threads"],
                                          "rounds": data["rounds"]}
@@ -101,12 +104,13 @@ def memory_part(variants: list[str], parts_dir: Path, device: str = "cpu") -> di
     return {"size": list(size), "device": device, "rows": rows}
 
 
-def segmentation_part(variants: list[str], quick: bool, parts_dir: Path) -> dict:
+def segmentation_part(variants: list[str], quick: bool, parts_dir: Path, baseline: str | None = None) -> dict:
     """The Segmenter at the node's default input size and at the 2-core alternative: {"HxW": figures}."""
     sizes = {}
     for size in (shipped_input_size(), FAST_INPUT_SIZE):
         argv = ["--variant", *variants, "--size", str(size[0]), str(size[1])]
         argv += ["--rounds", "1", "--iterations", "1"] if quick else ["--rounds", "3", "--iterations", "3"]
+        argv += ["--baseline", baseline] if baseline else []
         data, text = call_benchmark("segmentation", argv, parts_dir)
         sizes[f"{size[0]}x{size[1]}"] = {**data, "printed": text}
     return {"sizes": sizes}
@@ -181,11 +185,11 @@ def run(args) -> int:
     skip = set(args.skip)
     # Order matters: the sensor and costmap benchmarks pin this process to one thread at the end.
     if "model" not in skip:
-        _part("model", results, timings, model_part, variants, quick, parts_dir)
+        _part("model", results, timings, model_part, variants, quick, parts_dir, args.baseline)
     if "memory" not in skip:
         _part("memory", results, timings, memory_part, variants, parts_dir)
     if "segmentation" not in skip:
-        _part("segmentation", results, timings, segmentation_part, variants, quick, parts_dir)
+        _part("segmentation", results, timings, segmentation_part, variants, quick, parts_dir, args.baseline)
     if "stack" not in skip:
         _part("stack", results, timings, stack_part, args.checkpoint, quick, parts_dir)
     cuda = _cuda_available()
@@ -202,7 +206,7 @@ def run(args) -> int:
         _part("sim", results, timings, simple_part, "sim", sim_argv, parts_dir)
     total = time.time() - started
     meta = {**environment(), "started": time.strftime("%Y-%m-%d %H:%M %Z", time.localtime(started)),
-            "total_s": total, "part_s": timings, "quick": quick,
+            "total_s": total, "part_s": timings, "quick": quick, "baseline": args.baseline,
             "command": "ganav bench all " + " ".join(sys.argv[3:]) if sys.argv[1:3] == ["bench", "all"] else
             "ganav bench all --out " + str(out)}
     report = write_report(out / "benchmarks.md", results, meta)

@@ -63,7 +63,8 @@ def _model_section(results: dict) -> list[str]:
         return lines + [problem, ""]
     speed = model["speed"]
     sizes = list(speed)
-    rate = {(r["variant"], r["backend"], size): r["img_per_s"] for size in sizes for r in speed[size]["results"]}
+    rate = {(r["variant"], r["backend"], size): r["img_per_s"] for size in sizes for r in speed[size]["results"]
+            if r.get("code", "current") == "current"}
     mem = {}
     if memory and "rows" in memory:
         mem = {(r["variant"], r["backend"]): r for r in memory["rows"]}
@@ -91,7 +92,28 @@ def _model_section(results: dict) -> list[str]:
         paper = PAPER_MODEL.get(v)
         row += [str(x) for x in paper] if paper else ["-"] * 4
         rows.append(row)
-    return lines + _table(header, rows) + [""]
+    return lines + _table(header, rows) + [""] + _before_after_model(speed)
+
+
+def _before_after_model(speed: dict) -> list[str]:
+    """With `--baseline`: img/s of the earlier code beside today's, and each one's ratio to SegFormer-B0."""
+    found = [(size, r) for size, part in speed.items() for r in part["results"] if "code" in r]
+    if not found:
+        return []
+    by = {(size, r["variant"], r["backend"], r["code"]): r for size, r in found}
+    rows = []
+    for size, r in found:
+        if r["code"] != "current":
+            continue
+        base = by[(size, r["variant"], r["backend"], "baseline")]
+        rows.append([size.replace("x", " x "), r["variant"], r["backend"], _f(base["img_per_s"]), _f(r["img_per_s"]),
+                     _f(r["speedup_over_baseline"], 2), _f(base["ratio_to_segformer_b0"], 2),
+                     _f(r["ratio_to_segformer_b0"], 2)])
+    return ["Before and after: the same networks built by the baseline checkout's code and by this one, "
+            "timed interleaved in the same run (same weights; `x segformer-b0` compares each code with its own "
+            "SegFormer-B0).", ""] + _table(
+        ["input", "variant", "backend", "before img/s", "after img/s", "speed-up", "before x segformer-b0",
+         "after x segformer-b0"], rows) + [""]
 
 
 def _segmentation_section(results: dict) -> list[str]:
@@ -104,6 +126,14 @@ def _segmentation_section(results: dict) -> list[str]:
         lines += [f"`Segmenter` (resize, normalise, network, bilinear upsampling, argmax) on {part['frame'][1]} x "
                   f"{part['frame'][0]} camera frames at network input {part['input_size'][0]} x "
                   f"{part['input_size'][1]}, {part['threads']} threads, every variant and backend interleaved.", ""]
+        if any("code" in r for r in part["results"]):
+            base = {(r["variant"], r["backend"]): r for r in part["results"] if r["code"] == "baseline"}
+            rows = [[r["variant"], r["backend"], _f(base[(r["variant"], r["backend"])]["img_per_s"]),
+                     _f(r["img_per_s"]), _f(r["speedup_over_baseline"], 2), _f(r["latency_median_ms"]),
+                     _f(r["latency_p95_ms"])] for r in part["results"] if r["code"] == "current"]
+            lines += _table(["variant", "backend", "before img/s", "after img/s", "speed-up", "after median ms",
+                             "after p95 ms"], rows) + [""]
+            continue
         rows = [[r["variant"], r["backend"], _f(r["img_per_s"]), _f(r["latency_median_ms"]), _f(r["latency_p95_ms"])]
                 for r in part["results"]]
         lines += _table(["variant", "backend", "img/s", "median ms", "p95 ms"], rows) + [""]

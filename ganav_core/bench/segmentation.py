@@ -1,5 +1,6 @@
 """`ganav bench segmentation`: the Segmenter (preprocess, network, upsample, argmax) on 640 x 480 camera
-frames at the node's input size, per variant and backend, measured interleaved."""
+frames at the node's input size, per variant and backend, measured interleaved; `--baseline DIR` adds
+the same Segmenters from another checkout (a worktree of an earlier commit) to the interleaving."""
 from __future__ import annotations
 
 import json
@@ -27,6 +28,8 @@ def add_arguments(p) -> None:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--iterations", type=int, default=5)
+    p.add_argument("--baseline", metavar="DIR", help="also time the Segmenter of the checkout at DIR (e.g. "
+                   "`git worktree add /tmp/base HEAD` before a change), interleaved, and print the speed-ups")
 
 
 def run(args) -> int:
@@ -37,11 +40,17 @@ def run(args) -> int:
     frame = np.random.default_rng(0).integers(0, 256, (*args.frame, 3), dtype=np.uint8)
     meta = {"grouping": load_grouping("rugd_6").to_metadata(), "input_size": list(args.size)}
     segmenters = {}
+    code = {"current": Segmenter}
+    if args.baseline:
+        from .baseline import baseline_module
+
+        code["baseline"] = baseline_module(args.baseline, "inference").Segmenter
     with tempfile.TemporaryDirectory() as tmp:
         for variant in args.variant:
             ck = save_checkpoint(Path(tmp) / f"{variant}.pt", build_model(variant=variant, aux_heads=False), meta)
             for backend in args.backend:
-                segmenters[(variant, backend)] = Segmenter(ck, backend=backend, threads=args.threads)
+                for which, segmenter_class in code.items():
+                    segmenters[(variant, backend, which)] = segmenter_class(ck, backend=backend, threads=args.threads)
         latencies = {key: [] for key in segmenters}
         for seg in segmenters.values():
             seg(frame)  # warm-up (and the ONNX export)
@@ -52,16 +61,26 @@ def run(args) -> int:
                     seg(frame)
                     latencies[key].append(time.perf_counter() - start)
     rows = []
-    for (variant, backend), values in latencies.items():
+    for (variant, backend, which), values in latencies.items():
         ms = np.asarray(values) * 1e3
-        rows.append({"variant": variant, "backend": backend, "img_per_s": 1.0 / statistics.median(values),
-                     "latency_median_ms": float(np.median(ms)), "latency_p95_ms": float(np.percentile(ms, 95))})
+        row = {"variant": variant, "backend": backend, "img_per_s": 1.0 / statistics.median(values),
+               "latency_median_ms": float(np.median(ms)), "latency_p95_ms": float(np.percentile(ms, 95))}
+        if args.baseline:
+            row["code"] = which
+        rows.append(row)
+    if args.baseline:
+        base = {(r["variant"], r["backend"]): r["img_per_s"] for r in rows if r["code"] == "baseline"}
+        for r in rows:
+            r["speedup_over_baseline"] = r["img_per_s"] / base[(r["variant"], r["backend"])]
     print(f"Segmenter on {args.frame[1]}x{args.frame[0]} frames, network input {args.size[0]} x {args.size[1]} "
-          f"(H x W), {args.threads} threads, {args.rounds} interleaved rounds x {args.iterations} frames")
-    print(f"{'variant':<14}{'backend':<13}{'img/s':>8}{'median ms':>11}{'p95 ms':>9}")
+          f"(H x W), {args.threads} threads, {args.rounds} interleaved rounds x {args.iterations} frames"
+          + (f"; baseline: the checkout at {args.baseline}" if args.baseline else ""))
+    print(f"{'variant':<14}{'backend':<13}{'code':<10}{'img/s':>8}{'median ms':>11}{'p95 ms':>9}"
+          + (f"{'x baseline':>12}" if args.baseline else ""))
     for r in rows:
-        print(f"{r['variant']:<14}{r['backend']:<13}{r['img_per_s']:>8.1f}{r['latency_median_ms']:>11.1f}"
-              f"{r['latency_p95_ms']:>9.1f}")
+        print(f"{r['variant']:<14}{r['backend']:<13}{r.get('code', 'current'):<10}{r['img_per_s']:>8.1f}"
+              f"{r['latency_median_ms']:>11.1f}{r['latency_p95_ms']:>9.1f}"
+              + (f"{r['speedup_over_baseline']:>12.2f}" if args.baseline else ""))
     if args.json:
         Path(args.json).write_text(json.dumps({"input_size": args.size, "frame": args.frame, "threads": args.threads,
                                                "results": rows}, indent=2))

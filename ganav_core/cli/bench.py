@@ -11,6 +11,8 @@ BENCHMARKS = {
     "sim": "ms per camera frame (640x480) and per LiDAR scan of the synthetic sensors, one thread",
     "model": "img/s per variant, torch eager vs onnxruntime, interleaved",
     "segmentation": "the Segmenter per variant and backend at the node's input size, interleaved",
+    "precision": "the shipped checkpoint's graph in fp32, int8 and fp16: frames/s interleaved, held-out mIoU",
+    "profile": "per-operator onnxruntime time of each variant's graph, and where the GA head's time goes",
     "costmap": "ms per costmap update: a 640x480 group mask plus a 30k-point scan into a 200x200 grid, one thread",
     "planner": "median replan time on a 200x200 costmap and the controller step time, one thread",
     "nav": "the paper's navigation table: closed-loop trials per scenario and planner (success, roughness, ...)",

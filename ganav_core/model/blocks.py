@@ -1,6 +1,9 @@
 """Small NCHW building blocks shared by the heads."""
 from __future__ import annotations
 
+from functools import lru_cache
+
+import numpy as np
 import torch
 import torch.nn.functional as F
 from torch import nn
@@ -22,6 +25,47 @@ def resize(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
     if tuple(x.shape[-2:]) == tuple(size):
         return x
     return F.interpolate(x, size=size, mode="bilinear", align_corners=False)
+
+
+@lru_cache(maxsize=64)
+def bilinear_taps(in_size: int, out_size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """For each output index of a bilinear resize along one axis (align_corners=False, as
+    `F.interpolate` computes it): the two input indices it reads and the weight of the second."""
+    # float32 arithmetic, as torch's kernel does, so the weights match it to the last bit.
+    scale = np.float32(in_size / out_size)
+    src = np.maximum((np.arange(out_size, dtype=np.float32) + np.float32(0.5)) * scale - np.float32(0.5), 0)
+    first = np.minimum(np.floor(src).astype(np.int64), in_size - 1)
+    second = np.minimum(first + 1, in_size - 1)
+    return first, second, (src - first).astype(np.float32)
+
+
+@lru_cache(maxsize=64)
+def _sampled_taps(in_hw: tuple[int, int], out_hw: tuple[int, int]):
+    """Kept rows and columns, and the taps as positions among them; None when that keeps over half."""
+    per_axis = []
+    for n_in, n_out in zip(in_hw, out_hw):
+        first, second, weight = bilinear_taps(n_in, n_out)
+        kept = np.unique(np.concatenate([first, second]))
+        per_axis.append((kept, np.searchsorted(kept, first), np.searchsorted(kept, second), weight))
+    if len(per_axis[0][0]) * len(per_axis[1][0]) > 0.5 * in_hw[0] * in_hw[1]:
+        return None
+    return per_axis
+
+
+def sampled_pointwise_resize(pointwise: nn.Module, x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor | None:
+    """`resize(pointwise(x), size)` for a per-pixel module (1x1 conv, eval-mode BN, ReLU) that runs it
+    only on the input rows and columns the bilinear resize reads: a quarter of them when shrinking
+    4x. Equal to the plain form up to float rounding; None when that saves less than half the pixels.
+    The indices are constants of the input size (numpy, so an ONNX trace keeps them as such)."""
+    taps = _sampled_taps(tuple(int(n) for n in x.shape[-2:]), tuple(int(n) for n in size))
+    if taps is None:
+        return None
+    (rows, y0, y1, wy), (cols, x0, x1, wx) = [
+        tuple(torch.from_numpy(a).to(x.device) for a in axis) for axis in taps]
+    out = pointwise(x.index_select(2, rows).index_select(3, cols))
+    wy, wx = wy.view(-1, 1).to(out.dtype), wx.to(out.dtype)
+    out = out.index_select(2, y0) * (1 - wy) + out.index_select(2, y1) * wy
+    return out.index_select(3, x0) * (1 - wx) + out.index_select(3, x1) * wx
 
 
 class FCNHead(nn.Module):

@@ -17,7 +17,7 @@ import torch
 from torch import nn
 
 from ..errors import GanavError
-from .blocks import ConvBNReLU, resize
+from .blocks import ConvBNReLU, resize, sampled_pointwise_resize
 
 
 class GroupAttention(nn.Module):
@@ -66,9 +66,12 @@ class GroupAttention(nn.Module):
         k = self.k(x).view(b, g, d, n)
         v = self.v(x).view(b, g, d, n)
         e_h, e_w = self.relative_tables(h, w)
-        # Position logits per query and key row / key column: (B, G, H, W, H) and (B, G, H, W, W).
-        pos_h = torch.einsum("bgdyx,yvd->bgyxv", q, e_h)
-        pos_w = torch.einsum("bgdyx,xud->bgyxu", q, e_w)
+        # Position logits per query and key row / key column: (B, G, H, W, H) and (B, G, H, W, W), as
+        # one batched matmul per query row / column (an einsum exports to ONNX Einsum, 5x slower in ORT).
+        pos_h = torch.matmul(q.permute(3, 0, 1, 4, 2).reshape(h, b * g * w, d), e_h.transpose(1, 2))
+        pos_h = pos_h.view(h, b, g, w, h).permute(1, 2, 0, 3, 4)
+        pos_w = torch.matmul(q.permute(4, 0, 1, 3, 2).reshape(w, b * g * h, d), e_w.transpose(1, 2))
+        pos_w = pos_w.view(w, b, g, h, w).permute(1, 2, 3, 0, 4)
         q_tokens = q.reshape(b, g, d, n).transpose(2, 3)  # (B, G, N, d)
         logits = torch.matmul(q_tokens, k).view(b, g, h, w, h, w)
         # In place: the N x N logits dominate memory and time (matmul's backward does not need them).
@@ -102,7 +105,13 @@ class MultiScaleFusion(nn.Module):
     def fuse_stages(self, features: list[torch.Tensor]) -> torch.Tensor:
         """(B, channels, h, w) at the bottleneck stage's resolution."""
         size = tuple(features[self.bottleneck_stage].shape[-2:])
-        return self.fuse(torch.cat([resize(conv(f), size) for conv, f in zip(self.stage_convs, features)], dim=1))
+        resized = []
+        for conv, f in zip(self.stage_convs, features):
+            # At inference the 1x1 conv, BN and ReLU are per pixel: run them only where the resize reads.
+            # (Training needs every pixel: BN's batch statistics.)
+            sampled = None if self.training else sampled_pointwise_resize(conv, f, size)
+            resized.append(resize(conv(f), size) if sampled is None else sampled)
+        return self.fuse(torch.cat(resized, dim=1))
 
 
 class GAHead(MultiScaleFusion):

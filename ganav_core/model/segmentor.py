@@ -72,6 +72,13 @@ class Segmentor(nn.Module):
         aux = [head(features[stage]) for head, stage in zip(self.aux_heads, (2, 1))]
         return TrainOutput(logits, aux, diagonal)
 
+    def head_logits(self, x: torch.Tensor) -> torch.Tensor:
+        """Inference logits at the decode head's resolution (1/4 for SegFormer, the bottleneck's for
+        GA-Nav), before the upsampling `forward` does: whoever needs them at another size (a camera
+        frame) resizes once, from here."""
+        check_image_tensor(x)
+        return self.decode_head(self.backbone(x), with_diagonal=False)[0]
+
     def inference_parameters(self) -> int:
         """Parameters used at inference (the auxiliary heads excluded)."""
         aux = sum(p.numel() for p in self.aux_heads.parameters())
@@ -89,3 +96,14 @@ def build_model(cfg: ModelConfig | None = None, **overrides) -> Segmentor:
     elif overrides:
         cfg = replace(cfg, **overrides)
     return Segmentor(cfg)
+
+
+class HeadLogits(nn.Module):
+    """`model.head_logits` as a module's forward, for export."""
+
+    def __init__(self, model: Segmentor) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.model.head_logits(x)
