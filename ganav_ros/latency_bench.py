@@ -480,6 +480,12 @@ def print_report(result: dict) -> None:
                 parts = ", ".join(f"{k} {_fmt(v)}" for k, v in (b.get("stages_ms") or {}).items())
                 print(f"  {float(rate):g} Hz budget (medians, ms): {parts}; camera to /cmd_vel "
                       f"{_fmt(b.get('camera_to_cmd_vel_ms'))} = {_fmt(b.get('ratio_to_inference'), 2)} x inference")
+                for d in figures.get("drift") or []:
+                    if d.get("slope_ms_per_s") is not None:
+                        print(f"  {float(rate):g} Hz over {d['seconds']:.0f} s: median "
+                              f"{_fmt(d['first_third_median_ms'])} ms in the first third, "
+                              f"{_fmt(d['last_third_median_ms'])} ms in the last, "
+                              f"trend {d['slope_ms_per_s']:+.2f} ms/s")
     replay = result.get("replay")
     if replay:
         print(f"Bag replay --max into a recorder: {replay['messages']} messages of {replay['bag_duration_s']:.1f} s "

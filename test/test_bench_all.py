@@ -136,3 +136,35 @@ def test_the_latency_budget_splits_the_measured_legs_by_the_nodes_own_timings():
     assert budget["ratio_to_inference"] == 2.0
     missing = latency_budget(figures, {"inference.median_ms": "120"}, {}, {})
     assert missing["stages_ms"]["control"] is None and missing["stages_ms"]["command transport"] is None
+
+
+def test_latency_drift_by_hand():
+    from ganav_core.bench.latency_figures import latency_drift
+
+    stamps = np.arange(60) * 1000 * MS  # one frame a second for a minute
+    growing = latency_drift(stamps, (200 + 10 * np.arange(60)) * MS)  # a queue: +10 ms per frame
+    assert growing["slope_ms_per_s"] == pytest.approx(10.0)
+    assert growing["first_third_median_ms"] == pytest.approx(295.0)  # frames 0-19: 200..390
+    assert growing["last_third_median_ms"] == pytest.approx(695.0)  # frames 40-59: 600..790
+    steady = latency_drift(stamps, np.where(np.arange(60) % 2, 250, 210) * MS)
+    assert steady["slope_ms_per_s"] == pytest.approx(0.0, abs=0.05)
+    assert latency_drift(stamps[:4], stamps[:4])["slope_ms_per_s"] is None  # too few frames to tell
+
+
+def test_model_and_segmenter_benchmarks_time_a_baseline_checkout_beside_this_one(tmp_path):
+    from pathlib import Path
+
+    import ganav_core
+
+    repo = Path(ganav_core.__file__).resolve().parents[1]  # this checkout, imported a second time as the baseline
+    for name, extra in (("model", []), ("segmentation", ["--backend", "onnxruntime", "--frame", "48", "64"])):
+        out = tmp_path / f"{name}.json"
+        argv = ["bench", name, "--variant", "ganav-r32", "segformer-b0", "--size", "64", "64", "--rounds", "1",
+                "--iterations", "1", "--baseline", str(repo), "--json", str(out), *extra]
+        assert main(argv) == 0
+        rows = json.loads(out.read_text())["results"]
+        assert {r["code"] for r in rows} == {"current", "baseline"}
+        for r in rows:
+            twin = next(b for b in rows if b["code"] == "baseline" and (b["variant"], b["backend"]) ==
+                        (r["variant"], r["backend"]))
+            assert r["speedup_over_baseline"] == pytest.approx(r["img_per_s"] / twin["img_per_s"])

@@ -13,8 +13,7 @@ from ganav_core.errors import GanavError
 from ganav_core.export import export_onnx, onnx_session, run_onnx
 from ganav_core.groups.grouping import load_grouping
 from ganav_core.inference import Segmenter
-from ganav_core.model import build_model
-from ganav_core.model import ga_head
+from ganav_core.model import build_model, ga_head
 from ganav_core.model.blocks import ConvBNReLU, bilinear_taps, resize, sampled_pointwise_resize
 from ganav_core.quantize import quantize_int8
 

@@ -137,6 +137,23 @@ def stack_part(checkpoint: str, quick: bool, parts_dir: Path, device: str = "cpu
     return {**json.loads(path.read_text()), "printed": done.stdout}
 
 
+def bounded_part(checkpoint: str, quick: bool, parts_dir: Path) -> dict:
+    """JPEG frames at 30 Hz, 3x what the segmenter keeps up with, for one long phase: does latency grow?"""
+    path = parts_dir / "stack_bounded.json"
+    seconds = "3" if quick else "60"
+    cmd = [sys.executable, "-m", "ganav_ros.latency_bench", "--json", str(path), "--checkpoint", checkpoint,
+           "--cameras", "jpeg", "--profiles", "with", "--rates", "30", "--phase", seconds, "--rounds", "1",
+           "--bag", ""] + (["--warmup", "0.5"] if quick else [])
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    except subprocess.TimeoutExpired as exc:
+        raise GanavError("bounded latency: did not finish within 600 s") from exc
+    if done.returncode != 0 or not path.is_file():
+        lines = (done.stderr or done.stdout).strip().splitlines()
+        raise GanavError(f"bounded latency: {lines[-1][:300] if lines else 'exited with ' + str(done.returncode)}")
+    return {**json.loads(path.read_text()), "printed": done.stdout}
+
+
 def simple_part(name: str, argv: list[str], parts_dir: Path) -> dict:
     data, text = call_benchmark(name, argv, parts_dir)
     return {**data, "printed": text}
@@ -192,6 +209,7 @@ def run(args) -> int:
         _part("segmentation", results, timings, segmentation_part, variants, quick, parts_dir, args.baseline)
     if "stack" not in skip:
         _part("stack", results, timings, stack_part, args.checkpoint, quick, parts_dir)
+        _part("stack_bounded", results, timings, bounded_part, args.checkpoint, quick, parts_dir)
     cuda = _cuda_available()
     if cuda:
         _part("gpu_model", results, timings, gpu_model_part, variants, quick)

@@ -189,7 +189,24 @@ def _stack_section(results: dict, key: str = "stack", title: str = "Stack latenc
     header = ["camera", "rate", *(f"profile: {f}" for f in figures), *(f"no profile: {f}" for f in figures)]
     rows = [[camera, f"{float(rate):g} Hz", *_stack_cells(with_), *_stack_cells(without)]
             for camera, rate, with_, without in _stack_rows(stacks)]
-    return lines + _table(header, rows) + [""] + _budget_lines(stacks)
+    return lines + _table(header, rows) + [""] + _budget_lines(stacks) + _bounded_lines(results.get("stack_bounded"))
+
+
+def _bounded_lines(part: dict | None) -> list[str]:
+    """The long 30 Hz phase: latency at its start and end, and its trend."""
+    if not part or "error" in part or not part.get("stacks"):
+        return [f"30 Hz bounded run: {_failed(part) or 'not measured'}", ""] if part is not None else []
+    s = part["stacks"][0]
+    figures = next(iter(s["by_rate"].values()))
+    drift = (figures.get("drift") or [{}])[0]
+    if drift.get("slope_ms_per_s") is None:
+        return ["30 Hz bounded run: too few answered frames to tell", ""]
+    return [f"Bounded at 30 Hz: JPEG frames at 30 Hz (the segmenter answers about a third of them, keeping only the "
+            f"newest) for {drift['seconds']:.0f} s in one phase: camera to /cmd_vel median "
+            f"{_f(drift['first_third_median_ms'], 0)} ms over the first third of the answered frames and "
+            f"{_f(drift['last_third_median_ms'], 0)} ms over the last, a trend of {drift['slope_ms_per_s']:+.2f} ms "
+            f"per second (p95 {_f(figures['camera_to_cmd_vel']['p95_ms'], 0)} ms over the whole phase; "
+            f"{_f(figures.get('unanswered_pct'))} % unanswered, {_f(figures.get('lost_pct'))} % lost).", ""]
 
 
 def _budget_lines(stacks: list[dict]) -> list[str]:

@@ -45,7 +45,21 @@ def phase_figures(frames, groups, costmaps, commands, first: int, last: int) -> 
     return {"frames": published, "answered": int(stamps.size),
             "unanswered_pct": 100.0 * (1 - stamps.size / published) if published else None,
             "camera_to_cmd_vel": _stats(c[done] - stamps[done]), "camera_to_groups": _stats(g - stamps),
-            "groups_to_costmap": _stats((k - g)[np.isfinite(k)]), "costmap_to_cmd_vel": _stats((c - k)[done])}
+            "groups_to_costmap": _stats((k - g)[np.isfinite(k)]), "costmap_to_cmd_vel": _stats((c - k)[done]),
+            "drift": latency_drift(stamps[done], c[done] - stamps[done])}
+
+
+def latency_drift(stamps_ns: np.ndarray, latency_ns: np.ndarray) -> dict:
+    """Whether latency grows over a phase (a queue filling up): the median of its first and last third
+    of frames and the least-squares slope, ms of latency per second of the phase."""
+    stamps, ms = np.asarray(stamps_ns, float), np.asarray(latency_ns, float) / 1e6
+    if ms.size < 6:
+        return {"first_third_median_ms": None, "last_third_median_ms": None, "slope_ms_per_s": None}
+    third = ms.size // 3
+    slope = np.polyfit((stamps - stamps[0]) / 1e9, ms, 1)[0]
+    return {"first_third_median_ms": float(np.median(ms[:third])),
+            "last_third_median_ms": float(np.median(ms[-third:])),
+            "slope_ms_per_s": float(slope), "seconds": float((stamps[-1] - stamps[0]) / 1e9)}
 
 
 def loss_figures(published: int, before: dict[str, int], after: dict[str, int]) -> dict:
@@ -73,6 +87,7 @@ def merge_phases(phases: list[dict]) -> dict:
             values = [(p[key][stat], p["answered"]) for p in phases if p[key][stat] is not None]
             weight = sum(w for _, w in values)
             out[key][stat] = sum(v * w for v, w in values) / weight if weight else None
+    out["drift"] = [p["drift"] for p in phases if "drift" in p]
     return out
 
 
