@@ -88,6 +88,35 @@ def _check_out(out: Path, recipe: dict) -> bool:
     return True
 
 
+def render_frames(n: int, seed: int, scenarios=SCENARIOS, width: int = 688, height: int = 550,
+                  frames_per_world: int = 20):
+    """(scenario, frame index within it, RGB uint8, class ids uint8) for `n` frames spread over
+    `scenarios` in turn, scenario by scenario; the same arguments give the same frames."""
+    scenarios = tuple(scenarios)
+    profiles = [load_robot("jackal"), load_robot("husky")]
+    per_scenario = {s: [i for i in range(n) if i % len(scenarios) == k] for k, s in enumerate(scenarios)}
+    for k, scenario in enumerate(scenarios):
+        for frame in range(len(per_scenario[scenario])):
+            world_index, view = divmod(frame, frames_per_world)
+            if view == 0:
+                world = make_world(scenario, seed * 1000 + world_index)
+                rng = np.random.default_rng([seed, k, world_index, 11])
+                renderers = {}
+            profile = profiles[int(rng.integers(0, 2))]
+            mount = profile.camera_mount
+            mount = CameraMount(x=mount.x, y=mount.y, z=mount.z * rng.uniform(0.85, 1.2),
+                                pitch_down_deg=mount.pitch_down_deg + rng.uniform(-5.0, 6.0),
+                                roll_deg=rng.normal(0.0, 1.0))
+            fov = float(rng.choice([60.0, 70.0, 70.0, 80.0]))
+            if fov not in renderers:
+                renderers[fov] = CameraRenderer(world, CameraSpec(width=width, height=height, horizontal_fov_deg=fov))
+            renderer = renderers[fov]
+            renderer.mount = mount
+            pose = _pick_pose(world, rng, profile.footprint_half_x, profile.footprint_half_y, profile.base_height)
+            rgb, classes = renderer.render(pose)
+            yield scenario, frame, rgb, classes
+
+
 def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width: int = 688, height: int = 550,
                   frames_per_world: int = 20, progress=None) -> DatasetReport:
     """Render `n` frames (spread over `scenarios` in turn) with exact labels into `out`."""
@@ -108,47 +137,25 @@ def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width
                   frames_per_world=frames_per_world)
     if _check_out(out, recipe):
         return DatasetReport(out=out, skipped=True)
-    profiles = [load_robot("jackal"), load_robot("husky")]
     tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
     shutil.rmtree(tmp, ignore_errors=True)
     report = DatasetReport(out=out)
     counts = np.zeros(256, np.int64)
     try:
-        per_scenario = {s: [i for i in range(n) if i % len(scenarios) == k] for k, s in enumerate(scenarios)}
-        done = 0
-        for k, scenario in enumerate(scenarios):
+        for scenario in scenarios:
             (tmp / FRAMES_DIR / scenario).mkdir(parents=True)
             (tmp / LABELS_DIR / scenario).mkdir(parents=True)
-            frames = len(per_scenario[scenario])
-            for frame in range(frames):
-                world_index, view = divmod(frame, frames_per_world)
-                if view == 0:
-                    world = make_world(scenario, seed * 1000 + world_index)
-                    rng = np.random.default_rng([seed, k, world_index, 11])
-                    renderers = {}
-                profile = profiles[int(rng.integers(0, 2))]
-                mount = profile.camera_mount
-                mount = CameraMount(x=mount.x, y=mount.y, z=mount.z * rng.uniform(0.85, 1.2),
-                                    pitch_down_deg=mount.pitch_down_deg + rng.uniform(-5.0, 6.0),
-                                    roll_deg=rng.normal(0.0, 1.0))
-                fov = float(rng.choice([60.0, 70.0, 70.0, 80.0]))
-                key = fov
-                if key not in renderers:
-                    spec = CameraSpec(width=width, height=height, horizontal_fov_deg=fov)
-                    renderers[key] = CameraRenderer(world, spec)
-                renderer = renderers[key]
-                renderer.mount = mount
-                pose = _pick_pose(world, rng, profile.footprint_half_x, profile.footprint_half_y, profile.base_height)
-                rgb, classes = renderer.render(pose)
-                name = f"{scenario}_{frame:05d}.png"
-                cv2.imwrite(str(tmp / FRAMES_DIR / scenario / name), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
-                label_bgr = cv2.cvtColor(colour_labels(classes), cv2.COLOR_RGB2BGR)
-                cv2.imwrite(str(tmp / LABELS_DIR / scenario / name), label_bgr)
-                counts += np.bincount(classes.ravel(), minlength=256)
-                done += 1
-                if progress is not None:
-                    progress(done, n)
-            report.frames[scenario] = frames
+            report.frames[scenario] = 0
+        for done, (scenario, frame, rgb, classes) in enumerate(
+                render_frames(n, seed, scenarios, width, height, frames_per_world), start=1):
+            name = f"{scenario}_{frame:05d}.png"
+            cv2.imwrite(str(tmp / FRAMES_DIR / scenario / name), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
+            label_bgr = cv2.cvtColor(colour_labels(classes), cv2.COLOR_RGB2BGR)
+            cv2.imwrite(str(tmp / LABELS_DIR / scenario / name), label_bgr)
+            counts += np.bincount(classes.ravel(), minlength=256)
+            report.frames[scenario] += 1
+            if progress is not None:
+                progress(done, n)
         report.class_pixels = counts.tolist()
         manifest = dict(recipe=recipe, frames=report.frames, layout=[FRAMES_DIR, LABELS_DIR],
                         class_pixels={str(i): int(c) for i, c in enumerate(counts) if c})
