@@ -54,6 +54,7 @@ def onnx_session(path: str | Path, threads: int = 0, providers: list[str] | None
     options.intra_op_num_threads = threads
     options.inter_op_num_threads = 1
     options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    options.log_severity_level = 3  # errors only: its warnings (constant folding it skipped) say nothing to act on
     try:
         return ort.InferenceSession(str(path), options, providers=providers or ["CPUExecutionProvider"])
     except Exception as exc:

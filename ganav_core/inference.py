@@ -29,6 +29,8 @@ SHIPPED_CHECKPOINT = WEIGHTS_DIR / "ganav_r16_synthetic.pt"
 # the shipped checkpoint's own input is larger (`shipped_input_size`).
 FAST_INPUT_SIZE = (240, 320)
 Backend = Literal["torch", "onnxruntime"]
+# int8: the onnxruntime graph with its convolutions quantized (ganav_core.quantize), built on first use.
+PRECISIONS = ("fp32", "int8")
 
 
 def default_checkpoint() -> Path:
@@ -77,12 +79,16 @@ def upsample_logits(logits_chw: np.ndarray, size_hw: tuple[int, int]) -> np.ndar
 
 
 class Segmenter:
-    """`segmenter(rgb) -> uint8 group mask`; `segment(rgb, with_confidence=True)` adds the max softmax."""
+    """`segmenter(rgb) -> uint8 group mask`; `segment(rgb, with_confidence=True)` adds the max softmax.
+
+    `precision="int8"` (onnxruntime) runs the graph with its convolutions in int8, calibrated on
+    `calibration` (a folder of the camera's images) or, by default, on synthetic frames."""
 
     def __init__(self, checkpoint: str | Path | None = None, backend: Backend = "torch", device: str = "cpu",
                  input_size: tuple[int, int] | None = None, threads: int | None = None,
                  expected_grouping: Grouping | None = None, fp16: bool | None = None,
-                 onnx_model: str | Path | None = None) -> None:
+                 onnx_model: str | Path | None = None, precision: str = "fp32",
+                 calibration: str | Path | None = None) -> None:
         path = Path(checkpoint) if checkpoint else default_checkpoint()
         ck: Checkpoint = load_checkpoint(path)
         if "grouping" not in ck.meta:
@@ -101,6 +107,21 @@ class Segmenter:
         if threads:
             torch.set_num_threads(threads)
         self._half = bool(fp16 if fp16 is not None else self.device.type == "cuda")
+        if precision not in PRECISIONS:
+            raise GanavError(f"precision: {precision!r} is not allowed; use one of {', '.join(PRECISIONS)}")
+        if precision == "int8" and (backend != "onnxruntime" or onnx_model):
+            raise GanavError("precision int8 runs on backend onnxruntime with the graph it builds (no onnx_model)")
+        self.precision = precision
+        norm = ck.meta.get("normalization", {})
+        mean = np.asarray(norm.get("mean", (123.675, 116.28, 103.53)), dtype=np.float32)
+        std = np.asarray(norm.get("std", (58.395, 57.12, 57.375)), dtype=np.float32)
+        self._scale = (1.0 / std).reshape(1, 1, 3)
+        self._offset = (-mean / std).reshape(1, 1, 3)
+        h, w = self.input_size
+        # Reused per frame: the resized uint8 image and the normalised float input (1, 3, H, W).
+        self._resized = np.empty((h, w, 3), dtype=np.uint8)
+        self._hwc = np.empty((h, w, 3), dtype=np.float32)
+        self._input = np.empty((1, 3, h, w), dtype=np.float32)
         if backend == "torch":
             self.model = ck.build().to(self.device)
             if self._half:
@@ -114,6 +135,10 @@ class Segmenter:
             onnx_path = Path(onnx_model) if onnx_model else onnx_cache_path(path, *self.input_size)
             if onnx_model is None and not onnx_path.is_file():
                 export_onnx(ck.build(), onnx_path, *self.input_size, head_resolution=True)
+            if precision == "int8":
+                from .quantize import ensure_int8_graph
+
+                onnx_path = ensure_int8_graph(onnx_path, self.preprocess, self.input_size, calibration)
             providers = ["CUDAExecutionProvider", "CPUExecutionProvider"] if self.device.type == "cuda" else None
             self._session = onnx_session(onnx_path, threads or 0, providers)
             shape = list(self._session.get_inputs()[0].shape)
@@ -124,16 +149,6 @@ class Segmenter:
             self.model = None
         else:
             raise GanavError(f"backend: {backend!r} is not allowed; use 'torch' or 'onnxruntime'")
-        norm = ck.meta.get("normalization", {})
-        mean = np.asarray(norm.get("mean", (123.675, 116.28, 103.53)), dtype=np.float32)
-        std = np.asarray(norm.get("std", (58.395, 57.12, 57.375)), dtype=np.float32)
-        self._scale = (1.0 / std).reshape(1, 1, 3)
-        self._offset = (-mean / std).reshape(1, 1, 3)
-        h, w = self.input_size
-        # Reused per frame: the resized uint8 image and the normalised float input (1, 3, H, W).
-        self._resized = np.empty((h, w, 3), dtype=np.uint8)
-        self._hwc = np.empty((h, w, 3), dtype=np.float32)
-        self._input = np.empty((1, 3, h, w), dtype=np.float32)
 
     @property
     def num_groups(self) -> int:

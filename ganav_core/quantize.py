@@ -4,11 +4,13 @@ fp32 graph are measured by `ganav bench precision` (docs/segmentation.md#reduced
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import io
 import logging
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 from .errors import GanavError
@@ -56,6 +58,66 @@ def quantize_int8(fp32: str | Path, out: str | Path, calibration: Iterable[np.nd
                          f"{str(exc).splitlines()[0][:200]})") from exc
     finally:
         prepared.unlink(missing_ok=True)
+    return out
+
+
+# Synthetic calibration frames: worlds of this seed are in neither the training (1000+), the
+# validation (5000+) nor the held-out (9000+) sets.
+CALIBRATION_SEED = 3000
+CALIBRATION_FRAMES = 32
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg")
+
+
+def calibration_frames(size_hw: tuple[int, int], folder: str | Path | None = None,
+                       n: int = CALIBRATION_FRAMES) -> Iterator[np.ndarray]:
+    """RGB uint8 frames for int8 ranges: `n` evenly spaced images of `folder` (searched recursively),
+    or `n` synthetic frames of all four scenarios rendered at `size_hw`."""
+    if folder is None:
+        from .sim.dataset import render_frames
+
+        h, w = size_hw
+        for _scenario, _frame, rgb, _classes in render_frames(n, CALIBRATION_SEED, width=w, height=h,
+                                                              frames_per_world=8):
+            yield rgb
+        return
+    for path in _calibration_files(Path(folder), n):
+        bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        if bgr is None:
+            raise GanavError(f"{path}: not a readable image (calibration)")
+        yield cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def _calibration_files(folder: Path, n: int) -> list[Path]:
+    if not folder.is_dir():
+        raise GanavError(f"{folder}: calibration folder not found")
+    files = sorted(f for f in folder.rglob("*") if f.suffix.lower() in IMAGE_SUFFIXES and f.is_file())
+    if not files:
+        raise GanavError(f"{folder}: no {'/'.join(IMAGE_SUFFIXES)} images to calibrate int8 ranges on")
+    return [files[i] for i in sorted(set(np.linspace(0, len(files) - 1, min(n, len(files))).round().astype(int)))]
+
+
+def int8_graph_path(fp32: Path, folder: str | Path | None = None) -> Path:
+    """`<fp32 graph>.int8.onnx` (synthetic calibration) or `.int8-<digest of the calibration files>.onnx`."""
+    if folder is None:
+        return fp32.with_name(fp32.stem + ".int8.onnx")
+    folder = Path(folder)
+    listing = "\n".join(f"{f.relative_to(folder)}:{f.stat().st_size}"
+                         for f in _calibration_files(folder, CALIBRATION_FRAMES))
+    return fp32.with_name(f"{fp32.stem}.int8-{hashlib.sha256(listing.encode()).hexdigest()[:8]}.onnx")
+
+
+def ensure_int8_graph(fp32: str | Path, preprocess, size_hw: tuple[int, int],
+                      folder: str | Path | None = None) -> Path:
+    """The int8 graph of the fp32 one, built once (about half a minute) and kept beside it;
+    `preprocess(rgb)` turns a frame into the network's input."""
+    fp32 = Path(fp32)
+    out = int8_graph_path(fp32, folder)
+    if out.is_file():
+        return out
+    inputs = [np.array(preprocess(rgb), copy=True) for rgb in calibration_frames(size_hw, folder)]
+    partial = out.with_name(out.name + ".partial")
+    quantize_int8(fp32, partial, inputs)
+    partial.replace(out)  # never leave a half-written graph under the final name
     return out
 
 

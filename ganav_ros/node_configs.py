@@ -25,6 +25,9 @@ class SegmentationNodeConfig:
     device: Literal["cpu", "cuda"] = "cpu"
     input_size: tuple[int, int] | None = None  # (H, W); None: the checkpoint's
     threads: int = field(default=2, metadata={"min": 1, "max": 256})
+    # int8: onnxruntime with the convolutions quantized, built once on first use (about half a minute)
+    precision: Literal["fp32", "int8"] = "fp32"
+    calibration: str | None = None  # int8 ranges from this folder of camera images; None: synthetic frames
     image_topic: str = "camera/image_raw"
     compressed: bool = False  # subscribe <image_topic>/compressed (CompressedImage, JPEG or PNG)
     groups_topic: str = "ganav/groups"

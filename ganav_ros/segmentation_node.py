@@ -33,7 +33,11 @@ class SegmentationNode(Node):
     def __init__(self) -> None:
         super().__init__("segmentation_node", **NODE_OPTIONS)
         self.cfg = cfg = configure(self, SegmentationNodeConfig, "segmentation_node").config
-        self.segmenter = Segmenter(cfg.checkpoint, cfg.backend, cfg.device, cfg.input_size, cfg.threads)
+        if cfg.precision == "int8":
+            self.get_logger().info("precision int8: using the cached int8 graph, or building it (once, about half "
+                                   "a minute)")
+        self.segmenter = Segmenter(cfg.checkpoint, cfg.backend, cfg.device, cfg.input_size, cfg.threads,
+                                   precision=cfg.precision, calibration=cfg.calibration)
         self.segmenter(np.zeros((*self.segmenter.input_size, 3), np.uint8))  # warm up before frames arrive
         self.health = StreamHealth()
         self._pending = None
@@ -57,7 +61,8 @@ class SegmentationNode(Node):
         height, width = self.segmenter.input_size
         self.get_logger().info(
             f"ready: segmenting {self.resolve_topic_name(topic)} with {self.segmenter.meta.get('variant', '?')} "
-            f"on {cfg.backend}/{cfg.device} at {height}x{width} -> {self.resolve_topic_name(cfg.groups_topic)}")
+            f"on {cfg.backend}/{cfg.device} ({cfg.precision}) at {height}x{width} -> "
+            f"{self.resolve_topic_name(cfg.groups_topic)}")
 
     def _raw_to_rgb(self, msg) -> np.ndarray:
         rgb = conversions.image_to_rgb(msg)

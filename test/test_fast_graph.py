@@ -14,8 +14,8 @@ from ganav_core.export import export_onnx, onnx_session, run_onnx
 from ganav_core.groups.grouping import load_grouping
 from ganav_core.inference import Segmenter
 from ganav_core.model import build_model, ga_head
-from ganav_core.model.blocks import ConvBNReLU, bilinear_taps, resize, sampled_pointwise_resize
-from ganav_core.quantize import quantize_int8
+from ganav_core.model.blocks import ConvBNReLU, bilinear_taps, plain_resizes, resize, sampled_pointwise_resize
+from ganav_core.quantize import calibration_frames, quantize_int8
 
 
 @pytest.mark.parametrize("n_in,n_out", [(120, 30), (75, 19), (94, 24), (38, 10), (7, 3), (5, 5), (4, 9)])
@@ -51,7 +51,7 @@ def test_sampling_is_skipped_where_bilinear_reads_most_pixels():
 
 
 @pytest.mark.parametrize("variant", ["ganav-r16", "ganav-r32", "ganav-linear"])
-def test_inference_logits_match_the_unsampled_head(monkeypatch, variant):
+def test_inference_logits_match_the_unsampled_head(variant):
     torch.manual_seed(1)
     model = build_model(variant=variant).eval()
     for m in model.modules():
@@ -61,8 +61,8 @@ def test_inference_logits_match_the_unsampled_head(monkeypatch, variant):
     x = torch.randn(1, 3, 150, 190)
     with torch.no_grad():
         fast = model(x)
-        monkeypatch.setattr(ga_head, "sampled_pointwise_resize", lambda *a: None)
-        plain = model(x)
+        with plain_resizes():
+            plain = model(x)
     assert (fast - plain).abs().max().item() < 1e-4
 
 
@@ -125,6 +125,46 @@ def test_int8_graph_runs_in_the_segmenter_close_to_fp32(tmp_path):
         # accuracy is `ganav bench precision`'s to measure).
         assert np.corrcoef(a.ravel(), b.ravel())[0, 1] > 0.9
         assert not np.array_equal(a, b)  # it is another graph
+
+
+def test_precision_int8_builds_its_graph_once_from_a_calibration_folder(tmp_path):
+    ck = _checkpoint(tmp_path)
+    images = tmp_path / "camera"
+    (images / "run1").mkdir(parents=True)
+    rng = np.random.default_rng(5)
+    for i in range(5):
+        cv2.imwrite(str(images / "run1" / f"{i}.png"), rng.integers(0, 256, (120, 160, 3), dtype=np.uint8))
+    seg = Segmenter(ck, backend="onnxruntime", threads=2, precision="int8", calibration=images)
+    assert seg.onnx_path.name.endswith(".onnx") and ".int8-" in seg.onnx_path.name
+    assert {"QuantizeLinear"} <= {n.op_type for n in onnx.load(str(seg.onnx_path)).graph.node}
+    built = seg.onnx_path.stat().st_mtime_ns
+    again = Segmenter(ck, backend="onnxruntime", threads=2, precision="int8", calibration=images)
+    assert again.onnx_path == seg.onnx_path and again.onnx_path.stat().st_mtime_ns == built  # reused
+    frame = rng.integers(0, 256, (96, 128, 3), dtype=np.uint8)
+    fp32 = Segmenter(ck, backend="onnxruntime", threads=2)
+    assert np.corrcoef(seg.network_logits(frame).ravel(), fp32.network_logits(frame).ravel())[0, 1] > 0.9
+    assert not list(seg.onnx_path.parent.glob("*.partial"))
+
+
+def test_precision_errors_name_what_is_allowed(tmp_path):
+    ck = _checkpoint(tmp_path)
+    with pytest.raises(GanavError, match="precision: 'int4' is not allowed; use one of fp32, int8"):
+        Segmenter(ck, backend="onnxruntime", precision="int4")
+    with pytest.raises(GanavError, match="precision int8 runs on backend onnxruntime"):
+        Segmenter(ck, backend="torch", precision="int8")
+    with pytest.raises(GanavError, match="calibration folder not found"):
+        Segmenter(ck, backend="onnxruntime", precision="int8", calibration=tmp_path / "nowhere")
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(GanavError, match=r"no \.png/\.jpg/\.jpeg images"):
+        Segmenter(ck, backend="onnxruntime", precision="int8", calibration=tmp_path / "empty")
+
+
+def test_synthetic_calibration_frames_are_rendered_at_the_input_size_and_repeatable():
+    first = list(calibration_frames((48, 64), n=2))
+    second = list(calibration_frames((48, 64), n=2))
+    assert [f.shape for f in first] == [(48, 64, 3)] * 2 and all(f.dtype == np.uint8 for f in first)
+    assert all(np.array_equal(a, b) for a, b in zip(first, second))
+    assert first[0].std() > 5  # a rendered scene, not a blank frame
 
 
 def test_an_onnx_model_for_another_input_size_is_refused(tmp_path):

@@ -26,6 +26,7 @@ from ..errors import GanavError
 from ..inference import FAST_INPUT_SIZE, shipped_input_size
 
 PARTS = ("model", "memory", "segmentation", "stack", "costmap", "planner", "sim")
+INT8_VARIANTS = ("ganav-r16", "segformer-b0")  # also timed with precision int8
 MODEL_SIZES = ((300, 375), FAST_INPUT_SIZE)  # the paper's training crop, the node's 2-core input size
 
 
@@ -111,6 +112,7 @@ def segmentation_part(variants: list[str], quick: bool, parts_dir: Path, baselin
         argv = ["--variant", *variants, "--size", str(size[0]), str(size[1])]
         argv += ["--rounds", "1", "--iterations", "1"] if quick else ["--rounds", "3", "--iterations", "3"]
         argv += ["--baseline", baseline] if baseline else []
+        argv += ["--int8", *[v for v in INT8_VARIANTS if v in variants]]
         data, text = call_benchmark("segmentation", argv, parts_dir)
         sizes[f"{size[0]}x{size[1]}"] = {**data, "printed": text}
     return {"sizes": sizes}

@@ -128,11 +128,14 @@ def _segmentation_section(results: dict) -> list[str]:
                   f"{part['input_size'][1]}, {part['threads']} threads, every variant and backend interleaved.", ""]
         if any("code" in r for r in part["results"]):
             base = {(r["variant"], r["backend"]): r for r in part["results"] if r["code"] == "baseline"}
+            base.update({(v, "onnxruntime int8"): r for (v, b), r in list(base.items()) if b == "onnxruntime"})
             rows = [[r["variant"], r["backend"], _f(base[(r["variant"], r["backend"])]["img_per_s"]),
                      _f(r["img_per_s"]), _f(r["speedup_over_baseline"], 2), _f(r["latency_median_ms"]),
                      _f(r["latency_p95_ms"])] for r in part["results"] if r["code"] == "current"]
             lines += _table(["variant", "backend", "before img/s", "after img/s", "speed-up", "after median ms",
                              "after p95 ms"], rows) + [""]
+            lines += ["(`before`: the baseline checkout's Segmenter, fp32; an `onnxruntime int8` row's speed-up is "
+                      "over that fp32 onnxruntime Segmenter.)", ""]
             continue
         rows = [[r["variant"], r["backend"], _f(r["img_per_s"]), _f(r["latency_median_ms"]), _f(r["latency_p95_ms"])]
                 for r in part["results"]]

@@ -23,7 +23,8 @@ PARTS = (
     ("/decode_head/attention_proj", "head: attention"),
     ("/decode_head/stage_convs", "head: per-stage convs + resizes"),
     ("/decode_head/linear_projections", "head: per-stage convs + resizes"),
-    *((f"/decode_head/{op}", "head: per-stage convs + resizes") for op in ("Resize", "Gather", "Mul", "Add", "Sub")),
+    *((f"/decode_head/{op}", "head: per-stage convs + resizes")
+      for op in ("Resize", "Gather", "MatMul", "Mul", "Add", "Sub")),
     ("/decode_head/Concat", "head: fusion conv"),
     ("/decode_head/fuse", "head: fusion conv"),
     ("/decode_head/linear_fuse", "head: fusion conv"),

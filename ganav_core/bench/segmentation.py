@@ -18,6 +18,8 @@ from ..groups.grouping import load_grouping
 from ..inference import Segmenter, shipped_input_size
 from ..model import VARIANTS, build_model
 
+INT8_BACKEND = "onnxruntime int8"
+
 
 def add_arguments(p) -> None:
     p.add_argument("--variant", nargs="+", default=list(VARIANTS), choices=VARIANTS, metavar="V")
@@ -28,6 +30,9 @@ def add_arguments(p) -> None:
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--rounds", type=int, default=5)
     p.add_argument("--iterations", type=int, default=5)
+    p.add_argument("--int8", nargs="*", default=[], choices=VARIANTS, metavar="V",
+                   help="variants also timed with precision int8 (onnxruntime; the graph is built first, about "
+                        "half a minute each), as backend 'onnxruntime int8'")
     p.add_argument("--baseline", metavar="DIR", help="also time the Segmenter of the checkout at DIR (e.g. "
                    "`git worktree add /tmp/base HEAD` before a change), interleaved, and print the speed-ups")
 
@@ -51,6 +56,9 @@ def run(args) -> int:
             for backend in args.backend:
                 for which, segmenter_class in code.items():
                     segmenters[(variant, backend, which)] = segmenter_class(ck, backend=backend, threads=args.threads)
+            if variant in args.int8:
+                segmenters[(variant, INT8_BACKEND, "current")] = Segmenter(ck, backend="onnxruntime",
+                                                                           threads=args.threads, precision="int8")
         latencies = {key: [] for key in segmenters}
         for seg in segmenters.values():
             seg(frame)  # warm-up (and the ONNX export)
@@ -71,14 +79,16 @@ def run(args) -> int:
     if args.baseline:
         base = {(r["variant"], r["backend"]): r["img_per_s"] for r in rows if r["code"] == "baseline"}
         for r in rows:
-            r["speedup_over_baseline"] = r["img_per_s"] / base[(r["variant"], r["backend"])]
+            # int8 against the earlier code's fp32 onnxruntime: what a user of that code ran
+            against = "onnxruntime" if r["backend"] == INT8_BACKEND else r["backend"]
+            r["speedup_over_baseline"] = r["img_per_s"] / base[(r["variant"], against)]
     print(f"Segmenter on {args.frame[1]}x{args.frame[0]} frames, network input {args.size[0]} x {args.size[1]} "
           f"(H x W), {args.threads} threads, {args.rounds} interleaved rounds x {args.iterations} frames"
           + (f"; baseline: the checkout at {args.baseline}" if args.baseline else ""))
-    print(f"{'variant':<14}{'backend':<13}{'code':<10}{'img/s':>8}{'median ms':>11}{'p95 ms':>9}"
+    print(f"{'variant':<14}{'backend':<18}{'code':<10}{'img/s':>8}{'median ms':>11}{'p95 ms':>9}"
           + (f"{'x baseline':>12}" if args.baseline else ""))
     for r in rows:
-        print(f"{r['variant']:<14}{r['backend']:<13}{r.get('code', 'current'):<10}{r['img_per_s']:>8.1f}"
+        print(f"{r['variant']:<14}{r['backend']:<18}{r.get('code', 'current'):<10}{r['img_per_s']:>8.1f}"
               f"{r['latency_median_ms']:>11.1f}{r['latency_p95_ms']:>9.1f}"
               + (f"{r['speedup_over_baseline']:>12.2f}" if args.baseline else ""))
     if args.json:

@@ -1,6 +1,7 @@
 """Small NCHW building blocks shared by the heads."""
 from __future__ import annotations
 
+from contextlib import contextmanager
 from functools import lru_cache
 
 import numpy as np
@@ -27,6 +28,20 @@ def resize(x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor:
     return F.interpolate(x, size=size, mode="bilinear", align_corners=False)
 
 
+_sampling = [True]
+
+
+@contextmanager
+def plain_resizes():
+    """Within: `sampled_pointwise_resize` declines, so the network runs as defined (every pixel through
+    the per-stage convs, then a resize): what complexity counts and parity checks compare against."""
+    _sampling.append(False)
+    try:
+        yield
+    finally:
+        _sampling.pop()
+
+
 @lru_cache(maxsize=64)
 def bilinear_taps(in_size: int, out_size: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """For each output index of a bilinear resize along one axis (align_corners=False, as
@@ -41,12 +56,16 @@ def bilinear_taps(in_size: int, out_size: int) -> tuple[np.ndarray, np.ndarray, 
 
 @lru_cache(maxsize=64)
 def _sampled_taps(in_hw: tuple[int, int], out_hw: tuple[int, int]):
-    """Kept rows and columns, and the taps as positions among them; None when that keeps over half."""
+    """Per axis: the input indices the resize reads, and the (out x kept) matrix of its weights over
+    them; None when the kept rows times columns are over half the input."""
     per_axis = []
     for n_in, n_out in zip(in_hw, out_hw):
         first, second, weight = bilinear_taps(n_in, n_out)
         kept = np.unique(np.concatenate([first, second]))
-        per_axis.append((kept, np.searchsorted(kept, first), np.searchsorted(kept, second), weight))
+        matrix = np.zeros((n_out, len(kept)), np.float32)
+        np.add.at(matrix, (np.arange(n_out), np.searchsorted(kept, first)), 1 - weight)
+        np.add.at(matrix, (np.arange(n_out), np.searchsorted(kept, second)), weight)
+        per_axis.append((kept, matrix))
     if len(per_axis[0][0]) * len(per_axis[1][0]) > 0.5 * in_hw[0] * in_hw[1]:
         return None
     return per_axis
@@ -55,17 +74,19 @@ def _sampled_taps(in_hw: tuple[int, int], out_hw: tuple[int, int]):
 def sampled_pointwise_resize(pointwise: nn.Module, x: torch.Tensor, size: tuple[int, int]) -> torch.Tensor | None:
     """`resize(pointwise(x), size)` for a per-pixel module (1x1 conv, eval-mode BN, ReLU) that runs it
     only on the input rows and columns the bilinear resize reads: a quarter of them when shrinking
-    4x. Equal to the plain form up to float rounding; None when that saves less than half the pixels.
-    The indices are constants of the input size (numpy, so an ONNX trace keeps them as such)."""
-    taps = _sampled_taps(tuple(int(n) for n in x.shape[-2:]), tuple(int(n) for n in size))
+    4x. The resize of those is then two small matrix products (rows, then columns; two non-zero
+    weights per output, as the resize's), which onnxruntime runs faster than gathers. Equal to the
+    plain form up to float rounding; None when that saves less than half the pixels. The indices are
+    constants of the input size (numpy, so an ONNX trace keeps them as such)."""
+    taps = _sampled_taps(tuple(int(n) for n in x.shape[-2:]), tuple(int(n) for n in size)) if _sampling[-1] else None
     if taps is None:
         return None
-    (rows, y0, y1, wy), (cols, x0, x1, wx) = [
-        tuple(torch.from_numpy(a).to(x.device) for a in axis) for axis in taps]
-    out = pointwise(x.index_select(2, rows).index_select(3, cols))
-    wy, wx = wy.view(-1, 1).to(out.dtype), wx.to(out.dtype)
-    out = out.index_select(2, y0) * (1 - wy) + out.index_select(2, y1) * wy
-    return out.index_select(3, x0) * (1 - wx) + out.index_select(3, x1) * wx
+    (rows, row_weights), (cols, col_weights) = taps
+    out = pointwise(x.index_select(2, torch.from_numpy(rows).to(x.device))
+                    .index_select(3, torch.from_numpy(cols).to(x.device)))
+    row_weights = torch.from_numpy(row_weights).to(out.device, out.dtype)  # (out_h, kept rows)
+    col_weights = torch.from_numpy(col_weights).to(out.device, out.dtype)  # (out_w, kept columns)
+    return torch.matmul(torch.matmul(row_weights, out), col_weights.T)
 
 
 class FCNHead(nn.Module):

@@ -13,6 +13,8 @@ import torch
 from torch import nn
 from torch.utils.flop_counter import FlopCounterMode
 
+from .blocks import plain_resizes
+
 _NORMS = (nn.BatchNorm1d, nn.BatchNorm2d, nn.LayerNorm, nn.GroupNorm, nn.InstanceNorm2d)
 _ACTIVATIONS = (nn.ReLU, nn.ReLU6, nn.LeakyReLU, nn.PReLU, nn.ELU)
 
@@ -66,7 +68,9 @@ def count_complexity(model: nn.Module, height: int, width: int, variant: str = "
     hooks = [m.register_forward_hook(hook) for m in model.modules() if not list(m.children())]
     x = torch.zeros(1, 3, height, width)
     try:
-        with torch.no_grad(), FlopCounterMode(display=False) as counter, \
+        # plain_resizes: count the network as defined (and as the paper's tooling sees it), not the
+        # inference shortcut that runs the per-stage convs only where a shrinking resize reads.
+        with torch.no_grad(), FlopCounterMode(display=False) as counter, plain_resizes(), \
                 torch.nn.attention.sdpa_kernel(torch.nn.attention.SDPBackend.MATH):
             model(x)
     finally:
