@@ -7,6 +7,7 @@ import contextlib
 import hashlib
 import io
 import logging
+import os
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 
@@ -115,7 +116,7 @@ def ensure_int8_graph(fp32: str | Path, preprocess, size_hw: tuple[int, int],
     if out.is_file():
         return out
     inputs = [np.array(preprocess(rgb), copy=True) for rgb in calibration_frames(size_hw, folder)]
-    partial = out.with_name(out.name + ".partial")
+    partial = out.with_name(f"{out.stem}.partial-{os.getpid()}.onnx")  # two nodes starting at once do not collide
     quantize_int8(fp32, partial, inputs)
     partial.replace(out)  # never leave a half-written graph under the final name
     return out

@@ -143,7 +143,7 @@ def test_precision_int8_builds_its_graph_once_from_a_calibration_folder(tmp_path
     frame = rng.integers(0, 256, (96, 128, 3), dtype=np.uint8)
     fp32 = Segmenter(ck, backend="onnxruntime", threads=2)
     assert np.corrcoef(seg.network_logits(frame).ravel(), fp32.network_logits(frame).ravel())[0, 1] > 0.9
-    assert not list(seg.onnx_path.parent.glob("*.partial"))
+    assert not list(seg.onnx_path.parent.glob("*partial*"))
 
 
 def test_precision_errors_name_what_is_allowed(tmp_path):
