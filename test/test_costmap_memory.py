@@ -71,3 +71,20 @@ def test_clearing_outside_a_radius_keeps_the_cells_round_the_robot():
     cx, cy = costmap.window.geometry.cell_centres()
     distance = np.hypot(cx - 1.5, cy)
     assert (cost[distance > 3.0 + 3 * 0.1] == -1).all() and (cost[distance < 2.8] >= 0).mean() > 0.3
+
+
+def test_a_mask_that_scrolls_the_window_never_publishes_the_elevation_of_the_old_cells():
+    # The elevation terms are cached from the last scan; a mask whose pose moves the window must not
+    # fuse them into the scrolled cells (the box would be published one cell off until the next scan).
+    costmap = Costmap(CostmapConfig(decay_time=0.0), robot=JACKAL)
+    odom_T_base = planar_pose_matrix(0.0, 0.0, 0.0)
+    points = cast(odom_T_base @ base_from_lidar(JACKAL.lidar_mount), boxes=[LOW_BOX], max_range=3.5)
+    costmap.update_scan(points, 1_000_000_000, odom_T_base)
+    before = costmap.layer("fused")
+    mask = np.full((JACKAL.camera.height, JACKAL.camera.width), 255, np.uint8)  # nothing seen
+    costmap.update_mask(mask, 1_100_000_000, planar_pose_matrix(0.35, 0.0, 0.0))  # 3 cells on
+    after = costmap.layer("fused")
+    costmap._terms = None  # the oracle: the same window with the terms computed afresh
+    assert np.array_equal(after, costmap.layer("fused"))
+    box = np.argwhere(before == before.max())
+    assert before.max() > 0 and np.array_equal(np.argwhere(after == before.max()), box - [0, 3])

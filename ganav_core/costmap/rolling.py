@@ -153,7 +153,8 @@ class Costmap:
         if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
             raise InputRejected("pose", "the robot pose must be a finite 4x4 transform")
         self.stamp_ns = max(self.stamp_ns, int(stamp_ns))
-        self.window.recentre(pose[0, 3], pose[1, 3])
+        if any(self.window.recentre(pose[0, 3], pose[1, 3])):
+            self._terms = None  # cached in the old window's cells
         self._decay()
 
     def _decay(self) -> None:
