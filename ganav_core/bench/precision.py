@@ -72,7 +72,8 @@ def run(args) -> int:
                 quantize_int8(fp32.onnx_path, out, inputs, INT8_OP_SETS[path])
             segmenters[path] = Segmenter(ck_path, backend="onnxruntime", threads=args.threads,
                                          input_size=fp32.input_size, onnx_model=out)
-        segmenters = {p: segmenters[p] for p in args.paths if p in segmenters}
+        # fp32 first: the other paths' masks are compared with its mask of the same frame.
+        segmenters = {p: segmenters[p] for p in sorted(args.paths, key=lambda p: p != "fp32") if p in segmenters}
         frame = held_out.load_raw(0).image
         rates = interleaved_rates({p: (lambda s=s: s(frame)) for p, s in segmenters.items()}, args.rounds,
                                   args.iterations)
