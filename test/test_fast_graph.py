@@ -1,5 +1,7 @@
 """The faster inference graph computes what the plain one does: the sampled per-stage convs, the
 head-resolution ONNX graph the Segmenter runs, and the int8 graph's plumbing."""
+import json
+
 import cv2
 import numpy as np
 import onnx
@@ -180,3 +182,24 @@ def test_profile_parts_follow_the_exporters_node_names():
     assert part_of("/decode_head/attention/MatMul_1/MatmulTransposeFusion/") == "head: attention"
     assert part_of("/decode_head/activation/Relu_output_0_nchwc") == "head: fusion conv"
     assert part_of("ReorderInput_token_406").startswith("other")
+
+
+def test_bench_precision_scores_every_path_on_the_same_frames(tmp_path):
+    from ganav_core.cli import main
+    from ganav_core.sim.dataset import write_dataset
+
+    ck = _checkpoint(tmp_path)
+    write_dataset(tmp_path / "held_out", n=4, seed=9000, width=128, height=96, frames_per_world=2)
+    write_dataset(tmp_path / "calib", n=4, seed=3000, width=128, height=96, frames_per_world=2)
+    out = tmp_path / "precision.json"
+    # int8 listed first: fp32 is still measured first, the reference of every comparison
+    assert main(["bench", "precision", "--root", str(tmp_path / "held_out"), "--calibration", str(tmp_path / "calib"),
+                 "--checkpoint", str(ck), "--paths", "int8-conv", "fp32", "--rounds", "1", "--iterations", "1",
+                 "--json", str(out)]) == 0
+    rows = {r["path"]: r for r in json.loads(out.read_text())["results"]}
+    assert list(rows) == ["fp32", "int8-conv"]
+    fp32, int8 = rows["fp32"], rows["int8-conv"]
+    assert fp32["speedup_over_fp32"] == 1.0 and fp32["miou_change"] == 0.0 and fp32["max_abs_logit_diff"] == 0.0
+    assert fp32["mask_agreement_pct"] == 100.0
+    assert int8["max_abs_logit_diff"] > 0 and 0 < int8["mask_agreement_pct"] <= 100.0
+    assert int8["miou_change"] == pytest.approx(int8["miou"] - fp32["miou"])
