@@ -284,18 +284,20 @@ def test_stopped_costmap_publisher_zeroes_cmd_vel_within_0_6_s(jackal_node):
     drive_until_moving(h, (0.0, 6.0))
     h.run(0.5)
     h.publish_costmap = False
-    t0 = time.monotonic()
-    h.run(1.2)
-    after = [c for c in h.cmds if c[0] > t0]
-    assert len(after) >= 9  # still at the control rate
-    first_zero = next(c[0] for c in after if zero(c))
-    print(f"costmap stopped: first zero command after {first_zero - t0:.3f} s")
-    assert first_zero - t0 <= 0.6
-    assert all(zero(c) for c in after if c[0] > t0 + 0.6)
-    recent = [d for d in h.diags if d[0] > t0]
-    stale = DiagnosticLevel.STALE
-    assert any(d[3]["state"] == "stale_costmap" and d[1] == stale for d in recent), [d[1:3] for d in recent]
-    h.publish_costmap = True
+    try:  # the node is shared: a failure here must not leave the next tests without a costmap
+        t0 = time.monotonic()
+        h.run(1.2)
+        after = [c for c in h.cmds if c[0] > t0]
+        assert len(after) >= 9  # still at the control rate
+        first_zero = next(c[0] for c in after if zero(c))
+        print(f"costmap stopped: first zero command after {first_zero - t0:.3f} s")
+        assert first_zero - t0 <= 0.6
+        assert all(zero(c) for c in after if c[0] > t0 + 0.6)
+        recent = [d for d in h.diags if d[0] > t0]
+        stale = DiagnosticLevel.STALE
+        assert any(d[3]["state"] == "stale_costmap" and d[1] == stale for d in recent), [d[1:3] for d in recent]
+    finally:
+        h.publish_costmap = True
     assert h.run(2.0, until=lambda: h.cmds[-1][1] > 0.1), "did not resume with a fresh costmap"
 
 
@@ -303,14 +305,16 @@ def test_stopped_odometry_zeroes_cmd_vel_within_0_6_s(jackal_node):
     h, _ = jackal_node
     drive_until_moving(h, (-3.0, 6.0))
     h.publish_odometry = False
-    t0 = time.monotonic()
-    h.run(1.2)
-    after = [c for c in h.cmds if c[0] > t0]
-    assert len(after) >= 9
-    assert next(c[0] for c in after if zero(c)) - t0 <= 0.6
-    assert all(zero(c) for c in after if c[0] > t0 + 0.6)
-    assert any(d[3]["state"] == "stale_odometry" for d in h.diags if d[0] > t0)
-    h.publish_odometry = True
+    try:  # the node is shared: a failure here must not leave the next tests without odometry
+        t0 = time.monotonic()
+        h.run(1.2)
+        after = [c for c in h.cmds if c[0] > t0]
+        assert len(after) >= 9
+        assert next(c[0] for c in after if zero(c)) - t0 <= 0.6
+        assert all(zero(c) for c in after if c[0] > t0 + 0.6)
+        assert any(d[3]["state"] == "stale_odometry" for d in h.diags if d[0] > t0)
+    finally:
+        h.publish_odometry = True
     h.run(0.5)
 
 
