@@ -13,7 +13,7 @@ import torch
 from ..checkpoint import load_checkpoint
 from ..errors import GanavError
 from ..groups.grouping import Grouping
-from ..inference import Segmenter, default_checkpoint
+from ..inference import Segmenter, default_checkpoint, upsample_logits
 from ..metrics import SegmentationMetric
 from ..quantize import INT8_OP_SETS, convert_fp16, quantize_int8
 from .timing import interleaved_rates
@@ -86,9 +86,10 @@ def run(args) -> int:
             reference = fp32.network_logits(sample.image).copy()
             ref_mask = None
             for p, seg in segmenters.items():
-                logits = seg.network_logits(sample.image)
+                logits = reference if seg is fp32 else seg.network_logits(sample.image).copy()
                 logit_diff[p] = max(logit_diff[p], float(np.abs(logits - reference).max()))
-                mask = seg.segment(sample.image)
+                # The Segmenter's mask from these logits (what segment() does), not a second network run.
+                mask = upsample_logits(logits, sample.image.shape[:2]).argmax(axis=2).astype(np.uint8)
                 ref_mask = mask if p == "fp32" else ref_mask
                 metrics[p].update(torch.from_numpy(mask.astype(np.int64))[None],
                                   torch.from_numpy(sample.label.astype(np.int64))[None])
