@@ -12,7 +12,11 @@ def test_model_info_json_matches_the_counter(capsys):
     rows = json.loads(capsys.readouterr().out)
     assert [r["variant"] for r in rows] == ["ganav-r32", "segformer-b0"]
     expected = count_complexity(build_model(variant="ganav-r32"), 96, 128, "ganav-r32").as_dict()
+    reference = rows[0].pop("params_reference_widths")
     assert rows[0] == expected
+    # The reference code's projection at 1/32 is 256 wide: 192 more channels into the 3x3 merge conv.
+    assert reference - expected["params"] == 192 * (384 + 2) + 192 * 384 * 9
+    assert "params_reference_widths" not in rows[1]  # SegFormer has no GA head
     assert "paper_gflops" not in rows[0]  # paper figures only beside the paper's input size
 
 

@@ -179,3 +179,32 @@ def test_the_ga_and_linear_heads_share_one_multi_scale_fusion_under_the_same_nam
         assert fused.shape == (1, 384, 16, 24)  # the 1/8 stage of ganav-r8 and ganav-linear
         assert torch.equal(fused, linear.fuse_stages(features))
         assert torch.equal(linear(features)[0], linear.classifier(fused))
+
+
+def test_single_scale_variant_classifies_the_last_stage_alone():
+    model = build_model(variant="ganav-single", aux_heads=False).eval()
+    head = model.decode_head
+    features = [torch.randn(1, c, 32 // 2 ** i, 48 // 2 ** i) for i, c in enumerate((32, 64, 160, 256))]
+    with torch.no_grad():
+        logits, diagonal = head(features)
+        # Hand-composed: 1x1 conv + BN + ReLU on stage 4, then the classifier; other stages unused.
+        expected = head.classifier(head.conv(features[3]))
+        altered = [torch.randn_like(f) for f in features[:3]] + [features[3]]
+        assert torch.equal(logits, expected) and torch.equal(head(altered)[0], logits)
+    assert diagonal is None and logits.shape == (1, 6, 4, 6)
+    # 256 x 384 conv (no bias: BN follows) + BN's scale and shift + the 384 x 6 classifier with bias.
+    head_params = 256 * 384 + 2 * 384 + 384 * 6 + 6
+    assert sum(p.numel() for p in head.parameters()) == head_params
+    with torch.no_grad():
+        assert model(torch.randn(1, 3, 64, 96)).shape == (1, 6, 64, 96)
+
+
+@pytest.mark.parametrize("variant, stage_channels", [("ganav-r8", 64), ("ganav-r16", 160), ("ganav-r32", 256)])
+def test_attention_projection_can_follow_the_bottleneck_stage_as_the_reference_code(variant, stage_channels):
+    ours = build_model(variant=variant, aux_heads=False)
+    reference = build_model(variant=variant, aux_heads=False, attention_out_channels=None)
+    assert reference.decode_head.attention_proj[0].out_channels == stage_channels
+    assert reference.decode_head.merge[0].in_channels == 384 + stage_channels
+    # Extra parameters: the projection's weights + BN, and the 3x3 merge conv's wider input.
+    extra = (stage_channels - 64) * (384 + 2) + (stage_channels - 64) * 384 * 9
+    assert reference.inference_parameters() - ours.inference_parameters() == extra

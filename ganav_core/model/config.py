@@ -6,8 +6,8 @@ from typing import Literal
 
 from ..errors import ConfigError
 
-Variant = Literal["ganav-r8", "ganav-r16", "ganav-r32", "ganav-linear", "segformer-b0"]
-VARIANTS: tuple[str, ...] = ("ganav-r8", "ganav-r16", "ganav-r32", "ganav-linear", "segformer-b0")
+Variant = Literal["ganav-r8", "ganav-r16", "ganav-r32", "ganav-linear", "ganav-single", "segformer-b0"]
+VARIANTS: tuple[str, ...] = ("ganav-r8", "ganav-r16", "ganav-r32", "ganav-linear", "ganav-single", "segformer-b0")
 Backbone = Literal["mit-b0", "mit-b1", "mit-b2", "mit-b3", "mit-b4", "mit-b5"]
 
 # Variant -> (head kind, bottleneck stage index: 1 = 1/8, 2 = 1/16, 3 = 1/32).
@@ -16,6 +16,8 @@ VARIANT_HEADS: dict[str, tuple[str, int]] = {
     "ganav-r16": ("ga", 2),
     "ganav-r32": ("ga", 3),
     "ganav-linear": ("linear", 1),
+    # The paper's single-scale row: the last stage (1/32) alone, 1x1 conv + classifier.
+    "ganav-single": ("single", 3),
     "segformer-b0": ("segformer", 0),
 }
 
@@ -30,7 +32,10 @@ class ModelConfig:
     head_channels: int = field(default=384, metadata={"min": 8})
     # GA attention heads; None = one per group (the paper).
     attention_heads: int | None = field(default=None, metadata={"min": 1})
-    attention_out_channels: int = field(default=64, metadata={"min": 1})
+    # Width of the attention output's 1x1 projection before the 3x3 merge. 64 for every variant here;
+    # None = the bottleneck stage's channel count (64 / 160 / 256 for r8 / r16 / r32), as the
+    # reference code does (it adds 0.37 M parameters per step, see docs/model.md).
+    attention_out_channels: int | None = field(default=64, metadata={"min": 1})
     # Largest bottleneck grid side the relative position tables cover (r8: 2048 px per side).
     max_tokens_per_axis: int = field(default=256, metadata={"min": 2, "max": 4096})
     segformer_channels: int = field(default=256, metadata={"min": 8})

@@ -145,3 +145,19 @@ class LinearFusionHead(MultiScaleFusion):
 
     def forward(self, features: list[torch.Tensor], with_diagonal: bool = False):
         return self.classifier(self.dropout(self.fuse_stages(features))), None
+
+
+class SingleScaleHead(nn.Module):
+    """`ganav-single`, the paper's single-scale row: one stage's features alone (the last, 1/32, by
+    default), 1x1 conv -> `channels`, BN, ReLU, then the classifier; no fusion, no attention."""
+
+    def __init__(self, in_channels: tuple[int, ...], num_classes: int, stage: int = 3, channels: int = 384,
+                 dropout: float = 0.1) -> None:
+        super().__init__()
+        self.stage = stage
+        self.conv = ConvBNReLU(in_channels[stage], channels, 1)
+        self.dropout = nn.Dropout2d(dropout)
+        self.classifier = nn.Conv2d(channels, num_classes, 1)
+
+    def forward(self, features: list[torch.Tensor], with_diagonal: bool = False):
+        return self.classifier(self.dropout(self.conv(features[self.stage]))), None

@@ -9,7 +9,7 @@ from torch import nn
 from ..errors import GanavError
 from .blocks import FCNHead, resize
 from .config import ModelConfig
-from .ga_head import GAHead, LinearFusionHead
+from .ga_head import GAHead, LinearFusionHead, SingleScaleHead
 from .mit import MIT_SPECS, MixTransformer
 from .segformer_head import SegFormerHead
 
@@ -47,12 +47,15 @@ class Segmentor(nn.Module):
                                        layer_norm_eps=cfg.layer_norm_eps)
         chans = self.backbone.out_channels
         if cfg.head_kind == "ga":
+            attention_out = cfg.attention_out_channels or chans[cfg.bottleneck_stage]
             self.decode_head = GAHead(chans, cfg.num_classes, cfg.bottleneck_stage, cfg.head_channels,
-                                      cfg.attention_heads, cfg.attention_out_channels,
-                                      cfg.max_tokens_per_axis, cfg.dropout)
+                                      cfg.attention_heads, attention_out, cfg.max_tokens_per_axis, cfg.dropout)
         elif cfg.head_kind == "linear":
             self.decode_head = LinearFusionHead(chans, cfg.num_classes, cfg.bottleneck_stage,
                                                 cfg.head_channels, cfg.dropout)
+        elif cfg.head_kind == "single":
+            self.decode_head = SingleScaleHead(chans, cfg.num_classes, cfg.bottleneck_stage, cfg.head_channels,
+                                               cfg.dropout)
         else:
             self.decode_head = SegFormerHead(chans, cfg.num_classes, cfg.segformer_channels, cfg.dropout)
         # Deep supervision on the 1/16 and 1/8 stages (training only, weight 0.4 each).
