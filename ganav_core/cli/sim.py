@@ -7,6 +7,7 @@ import sys
 
 
 def register(sub) -> None:
+    from ..sim.shift import SHIFT_KINDS
     from ..sim.world import SCENARIOS
 
     parser = sub.add_parser("sim", help="synthetic worlds: training images, previews")
@@ -21,6 +22,9 @@ def register(sub) -> None:
     p.add_argument("--width", type=int, default=688, help="image width (RUGD: 688)")
     p.add_argument("--height", type=int, default=550, help="image height (RUGD: 550)")
     p.add_argument("--frames-per-world", type=int, default=20, help="views of each generated world")
+    p.add_argument("--shift", nargs="*", metavar="KIND",
+                   help="a held-out set: looks and camera effects outside the training ranges, labels and poses "
+                        f"as without; kinds {', '.join(SHIFT_KINDS)} (no kind named: all)")
     p.set_defaults(func=_dataset)
 
     p = sim_sub.add_parser("preview", help="write a rendered frame, its ground-truth overlay and a top-down map")
@@ -74,6 +78,7 @@ def _routes(args) -> int:
 
 def _dataset(args) -> int:
     from ..sim.dataset import write_dataset
+    from ..sim.shift import SHIFT_KINDS
     from ..sim.world import SCENARIOS
 
     def progress(done: int, total: int) -> None:
@@ -82,7 +87,7 @@ def _dataset(args) -> int:
 
     report = write_dataset(args.out, args.n, args.seed, scenarios=tuple(args.scenario or SCENARIOS),
                            width=args.width, height=args.height, frames_per_world=args.frames_per_world,
-                           progress=progress)
+                           progress=progress, shift=SHIFT_KINDS if args.shift == [] else args.shift)
     if report.skipped:
         print(f"{args.out} already holds this dataset; nothing to do")
     else:

@@ -161,9 +161,19 @@ def _shadow_mask(world) -> np.ndarray:
     return cv2.GaussianBlur(mask, (0, 0), 1.5)
 
 
+def noise_seed(seed: int, stream: int, salt: int | None = None) -> list[int]:
+    """The seed of one of a world's texture-noise streams. A salt (>= 1; SeedSequence treats a
+    trailing 0 as absent) gives noise no unsalted world, whatever its seed, ever draws."""
+    if salt is None:
+        return [int(seed), stream]
+    if int(salt) < 1:
+        raise ValueError(f"texture salt must be >= 1, got {salt}")
+    return [int(seed), stream, int(salt)]
+
+
 def bake_ground_texture(world) -> np.ndarray:
     """uint8 (rows, cols, 3): albedo lit by the sun through the terrain normal, with shadows."""
-    rng = np.random.default_rng([world.seed, 7001])
+    rng = np.random.default_rng(noise_seed(world.seed, 7001, getattr(world, "texture_salt", None)))
     albedo = _albedo(world, rng)
     gy, gx = np.gradient(world.height_map.astype(np.float32), world.resolution)
     normal = np.stack([-gx, -gy, np.ones_like(gx)], -1)
@@ -183,9 +193,9 @@ DETAIL_TEXELS_PER_M = 250  # the detail tile has 4 mm texels
 
 
 @functools.lru_cache(maxsize=4)
-def detail_tile(seed: int, size: int = 1024) -> np.ndarray:
+def detail_tile(seed: int, size: int = 1024, salt: int | None = None) -> np.ndarray:
     """A periodic fine-detail luminance tile (std 1), 4 mm texels: grain about 1 cm and 4 cm."""
-    rng = np.random.default_rng([seed, 7002])
+    rng = np.random.default_rng(noise_seed(seed, 7002, salt))
     fine = tileable_noise(rng, size, 3.0, 1.0)
     coarse = tileable_noise(rng, size, 10.0, 1.2)
     tile = 0.6 * fine + 0.8 * coarse
@@ -193,9 +203,9 @@ def detail_tile(seed: int, size: int = 1024) -> np.ndarray:
 
 
 @functools.lru_cache(maxsize=4)
-def cloud_tile(seed: int, size: int = 256) -> np.ndarray:
+def cloud_tile(seed: int, size: int = 256, salt: int | None = None) -> np.ndarray:
     """A periodic cloud-density tile in 0..1 (before the cover threshold)."""
-    rng = np.random.default_rng([seed, 7003])
+    rng = np.random.default_rng(noise_seed(seed, 7003, salt))
     tile = tileable_noise(rng, size, 24.0, 1.1) + 0.35 * tileable_noise(rng, size, 6.0, 1.0)
     tile -= tile.min()
     return (tile / tile.max()).astype(np.float32)

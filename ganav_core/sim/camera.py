@@ -81,10 +81,12 @@ class CameraRenderer:
         self.prims = primitives_of(world)
         self.obstacles = ObstaclePass(self.prims, k, width_pad, height_pad, far)
         self._prim_table = self._build_prim_table()
-        self.detail = detail_tile(world.seed)
+        # A shifted world's salt gives it detail and cloud noise that no training world has.
+        salt = getattr(world, "texture_salt", None)
+        self.detail = detail_tile(world.seed) if salt is None else detail_tile(world.seed, salt=salt)
         # The same tile as int8 (1/32 steps): a quarter of the memory traffic for the per-pixel lookups.
         self._detail_q = np.clip(np.round(self.detail * 32.0), -127, 127).astype(np.int8).ravel()
-        self.clouds = cloud_tile(world.seed)
+        self.clouds = cloud_tile(world.seed) if salt is None else cloud_tile(world.seed, salt=salt)
         texture = world.ground_texture
         packed = np.zeros(texture.shape[:2] + (4,), np.uint8)
         packed[..., :3] = texture

@@ -9,6 +9,10 @@ views: 60 % from the designed route (or anywhere in off_road) with jittered head
 from random passable places; camera height, pitch and field of view vary a little around the
 Jackal and Husky mounts so the model does not learn one horizon line. Void (outside the map)
 is black (0, 0, 0), RUGD's void colour.
+
+With `shift` kinds (ganav_core.sim.shift) the same worlds and views come out with looks and
+camera effects outside the training ranges: a held-out set whose labels and poses equal the
+unshifted set of the same seed.
 """
 from __future__ import annotations
 
@@ -28,6 +32,7 @@ from .camera import CameraRenderer
 from .preview import colour_labels
 from .robot import footprint_samples, terrain_attitude
 from .scenarios import SCENARIOS, make_world
+from .shift import Shift, shift_kinds
 from .transforms import Pose3D, raised
 from .world import WATER, World
 
@@ -89,10 +94,12 @@ def _check_out(out: Path, recipe: dict) -> bool:
 
 
 def render_frames(n: int, seed: int, scenarios=SCENARIOS, width: int = 688, height: int = 550,
-                  frames_per_world: int = 20):
+                  frames_per_world: int = 20, shift=()):
     """(scenario, frame index within it, RGB uint8, class ids uint8) for `n` frames spread over
-    `scenarios` in turn, scenario by scenario; the same arguments give the same frames."""
+    `scenarios` in turn, scenario by scenario; the same arguments give the same frames. `shift`
+    kinds change only the images: classes and poses are those of the unshifted frames."""
     scenarios = tuple(scenarios)
+    kinds = shift_kinds(shift)
     profiles = [load_robot("jackal"), load_robot("husky")]
     per_scenario = {s: [i for i in range(n) if i % len(scenarios) == k] for k, s in enumerate(scenarios)}
     for k, scenario in enumerate(scenarios):
@@ -102,6 +109,10 @@ def render_frames(n: int, seed: int, scenarios=SCENARIOS, width: int = 688, heig
                 world = make_world(scenario, seed * 1000 + world_index)
                 rng = np.random.default_rng([seed, k, world_index, 11])
                 renderers = {}
+                if kinds:
+                    # Its own stream: the pose stream `rng` must not see the shift.
+                    world_shift = Shift(kinds, np.random.default_rng([seed, k, world_index, 13]))
+                    world = world_shift.world(world)
             profile = profiles[int(rng.integers(0, 2))]
             mount = profile.camera_mount
             mount = CameraMount(x=mount.x, y=mount.y, z=mount.z * rng.uniform(0.85, 1.2),
@@ -114,12 +125,15 @@ def render_frames(n: int, seed: int, scenarios=SCENARIOS, width: int = 688, heig
             renderer.mount = mount
             pose = _pick_pose(world, rng, profile.footprint_half_x, profile.footprint_half_y, profile.base_height)
             rgb, classes = renderer.render(pose)
+            if kinds:
+                rgb = world_shift.image(rgb)
             yield scenario, frame, rgb, classes
 
 
 def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width: int = 688, height: int = 550,
-                  frames_per_world: int = 20, progress=None) -> DatasetReport:
-    """Render `n` frames (spread over `scenarios` in turn) with exact labels into `out`."""
+                  frames_per_world: int = 20, progress=None, shift=()) -> DatasetReport:
+    """Render `n` frames (spread over `scenarios` in turn) with exact labels into `out`; `shift`:
+    kinds of held-out looks and camera effects (ganav_core.sim.shift.SHIFT_KINDS)."""
     out = Path(out)
     scenarios = tuple(scenarios)
     if isinstance(n, bool) or not isinstance(n, int) or n <= 0:
@@ -133,8 +147,11 @@ def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width
         raise GanavError(f"image size {width}x{height} is outside 16..4096")
     if frames_per_world <= 0:
         raise GanavError("--frames-per-world must be positive")
+    kinds = shift_kinds(shift)
     recipe = dict(n=n, seed=seed, scenarios=list(scenarios), width=width, height=height,
                   frames_per_world=frames_per_world)
+    if kinds:  # only then, so that unshifted folders made before keep their recipe
+        recipe["shift"] = list(kinds)
     if _check_out(out, recipe):
         return DatasetReport(out=out, skipped=True)
     tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
@@ -147,7 +164,7 @@ def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width
             (tmp / LABELS_DIR / scenario).mkdir(parents=True)
             report.frames[scenario] = 0
         for done, (scenario, frame, rgb, classes) in enumerate(
-                render_frames(n, seed, scenarios, width, height, frames_per_world), start=1):
+                render_frames(n, seed, scenarios, width, height, frames_per_world, kinds), start=1):
             name = f"{scenario}_{frame:05d}.png"
             cv2.imwrite(str(tmp / FRAMES_DIR / scenario / name), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
             label_bgr = cv2.cvtColor(colour_labels(classes), cv2.COLOR_RGB2BGR)

@@ -135,6 +135,8 @@ class World:
     water_level: float | None = None
     route: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))  # designed smooth route, (M, 2)
     ground_shade: np.ndarray | None = None  # optional per-cell albedo factor (wheel tracks, wet shores)
+    # None: the texture noise of the seed; an int >= 1 mixes into its seeds (held-out looks, sim.shift)
+    texture_salt: int | None = None
 
     def __post_init__(self) -> None:
         self.class_map = np.ascontiguousarray(self.class_map, np.uint8)
