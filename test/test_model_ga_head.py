@@ -208,3 +208,17 @@ def test_attention_projection_can_follow_the_bottleneck_stage_as_the_reference_c
     # Extra parameters: the projection's weights + BN, and the 3x3 merge conv's wider input.
     extra = (stage_channels - 64) * (384 + 2) + (stage_channels - 64) * 384 * 9
     assert reference.inference_parameters() - ours.inference_parameters() == extra
+
+
+def test_linear_fusion_runs_at_the_stage_it_is_given_and_only_linear_takes_one():
+    from ganav_core.errors import ConfigError
+
+    features = [torch.randn(1, c, 32 // 2 ** i, 48 // 2 ** i) for i, c in enumerate((32, 64, 160, 256))]
+    for stage, size in ((1, (16, 24)), (2, (8, 12)), (3, (4, 6))):
+        head = build_model(variant="ganav-linear", aux_heads=False, fusion_stage=stage).decode_head.eval()
+        with torch.no_grad():
+            assert head(features)[0].shape[-2:] == size
+    with pytest.raises(ConfigError, match=r"model\.fusion_stage: only ganav-linear"):
+        ModelConfig(variant="ganav-r16", fusion_stage=3)
+    with pytest.raises(ConfigError, match="fusion_stage"):
+        build_model(variant="ganav-linear", fusion_stage=4)  # bounds are checked where configs are loaded

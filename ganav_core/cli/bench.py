@@ -15,6 +15,7 @@ BENCHMARKS = {
     "profile": "per-operator onnxruntime time of each variant's graph, and where the GA head's time goes",
     "costmap": "ms per costmap update: a 640x480 group mask plus a 30k-point scan into a 200x200 grid, one thread",
     "planner": "median replan time on a 200x200 costmap and the controller step time, one thread",
+    "paper": "the paper's comparison tables: train every row of a plan alike, then score and tabulate them",
     "nav": "the paper's navigation table: closed-loop trials per scenario and planner (success, roughness, ...)",
     "all": "every speed figure (model, segmentation, stack latency over DDS, costmap, planner, sim, replay) "
            "as one report",

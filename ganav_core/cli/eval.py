@@ -20,48 +20,19 @@ def register(sub) -> None:
 
 
 def run(args) -> int:
-    from ..checkpoint import load_checkpoint
-    from ..config import load_config
-    from ..data import open_dataset
-    from ..data.transforms import TransformConfig
-    from ..errors import GanavError
-    from ..evaluate import evaluate_model
-    from ..groups.grouping import Grouping, load_grouping
+    from ..evaluate import evaluate_checkpoint
     from ..inference import default_checkpoint
     from ..metrics import format_table
 
     ck_path = Path(args.checkpoint) if args.checkpoint else default_checkpoint()
-    ck = load_checkpoint(ck_path)
-    if "grouping" not in ck.meta:
-        raise GanavError(f"{ck_path}: checkpoint has no grouping metadata")
-    trained = Grouping.from_metadata(ck.meta["grouping"])
-    if args.dataset == "folder":
-        dataset = open_dataset("folder", args.root, args.split)
-        if dataset.grouping.group_names != trained.group_names:
-            raise GanavError(f"{args.root}: dataset groups {', '.join(dataset.grouping.group_names)} differ from the "
-                             f"checkpoint's {', '.join(trained.group_names)}")
-    else:
-        if args.grouping:
-            grouping = load_grouping(args.grouping)
-            if grouping.dataset == trained.dataset:
-                trained.check_same(grouping)
-        else:
-            grouping = trained if trained.dataset == args.dataset else load_grouping(f"{args.dataset}_6")
-        if grouping.group_names != trained.group_names:
-            raise GanavError(f"grouping {grouping.name} has groups {', '.join(grouping.group_names)}; the checkpoint "
-                             f"was trained on {', '.join(trained.group_names)} ({trained.name})")
-        dataset = open_dataset(args.dataset, args.root, args.split, grouping)
-    recipe = ck.meta.get("recipe", {}).get("data", {}).get("transform")
-    transform = load_config(TransformConfig, recipe, where="transform") if recipe else TransformConfig(
-        test_scale_wh=tuple(reversed(ck.meta.get("input_size", (300, 375)))))
-    model = ck.build().to(args.device)
-    result = evaluate_model(model, dataset, transform, args.device, args.max_images, args.workers, progress=True)
-    n = min(len(dataset), args.max_images or len(dataset))
-    print(f"{ck_path.name} ({ck.model_config.variant}, grouping {trained.name}) on {args.dataset} {args.split}: "
-          f"{n} images, IoU per group (%)")
-    print(format_table({ck.model_config.variant: result}, trained.group_names, with_acc=True))
+    scored = evaluate_checkpoint(ck_path, args.dataset, args.root, args.split, args.grouping, args.max_images,
+                                 args.workers, args.device, progress=True)
+    names = scored.grouping.group_names
+    print(f"{ck_path.name} ({scored.variant}, grouping {scored.trained_grouping}) on {args.dataset} {args.split}: "
+          f"{scored.images} images, IoU per group (%)")
+    print(format_table({scored.variant: scored.result}, names, with_acc=True))
     if args.json:
-        Path(args.json).write_text(json.dumps({"checkpoint": str(ck_path), "variant": ck.model_config.variant,
-                                               "dataset": args.dataset, "split": args.split, "images": n,
-                                               **result.to_dict(trained.group_names)}, indent=2))
+        Path(args.json).write_text(json.dumps({"checkpoint": str(ck_path), "variant": scored.variant,
+                                               "dataset": args.dataset, "split": args.split, "images": scored.images,
+                                               **scored.result.to_dict(names)}, indent=2))
     return 0

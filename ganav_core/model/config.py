@@ -38,6 +38,9 @@ class ModelConfig:
     attention_out_channels: int | None = field(default=64, metadata={"min": 1})
     # Largest bottleneck grid side the relative position tables cover (r8: 2048 px per side).
     max_tokens_per_axis: int = field(default=256, metadata={"min": 2, "max": 4096})
+    # ganav-linear's fusion resolution (1 = 1/8, its default; 2 = 1/16; 3 = 1/32): the paper's
+    # spatial-reduction table compares linear fusion and the GA head at each bottleneck.
+    fusion_stage: int | None = field(default=None, metadata={"min": 1, "max": 3})
     segformer_channels: int = field(default=256, metadata={"min": 8})
     aux_heads: bool = True
     aux_channels: int = field(default=32, metadata={"min": 1})
@@ -49,6 +52,9 @@ class ModelConfig:
     def __post_init__(self) -> None:
         if self.variant not in VARIANT_HEADS:
             raise ConfigError(f"model.variant: {self.variant!r} is unknown; use one of {', '.join(VARIANTS)}")
+        if self.fusion_stage is not None and self.variant != "ganav-linear":
+            raise ConfigError(f"model.fusion_stage: only ganav-linear takes it (variant {self.variant} fixes its "
+                              "own bottleneck); remove it or use variant ganav-linear")
         heads = self.attention_heads or self.num_classes
         if VARIANT_HEADS[self.variant][0] == "ga" and heads > self.head_channels:
             raise ConfigError(f"model.head_channels: {self.head_channels} channels cannot hold {heads} attention "
@@ -60,4 +66,4 @@ class ModelConfig:
 
     @property
     def bottleneck_stage(self) -> int:
-        return VARIANT_HEADS[self.variant][1]
+        return self.fusion_stage or VARIANT_HEADS[self.variant][1]

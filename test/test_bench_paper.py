@@ -1,0 +1,133 @@
+"""`ganav bench paper`: one recipe for every row, training that resumes and skips, tables whose cells are
+the `ganav eval` figures of each run with their spread over seeds."""
+import json
+import statistics
+
+import pytest
+import yaml
+from fixtures import make_rugd_tree
+
+from ganav_core.bench.paper import comparisons, render_markdown, spread
+from ganav_core.bench.paper_plan import load_plan, run_config, run_dir
+from ganav_core.cli import main
+from ganav_core.errors import ConfigError
+
+
+def _recipe(tmp_path):
+    root = make_rugd_tree(tmp_path / "rugd", frames=3, size=(48, 64))
+    recipe = {
+        "name": "tiny", "model": {"variant": "ganav-r16", "dropout": 0.0, "drop_path_rate": 0.0},
+        "data": {"dataset": "rugd", "root": str(root), "train_split": "all", "val_split": None, "workers": 0,
+                 "transform": {"image_scale_wh": [64, 48], "ratio_range": [0.9, 1.1], "crop_size_hw": [48, 64],
+                               "test_scale_wh": [64, 48]}},
+        "optim": {"lr": 0.02, "warmup_iters": 1},
+        "iterations": 2, "batch_size": 2, "checkpoint_interval": 1, "log_interval": 1, "threads": 1,
+    }
+    path = tmp_path / "recipe.yaml"
+    path.write_text(yaml.safe_dump(recipe))
+    return path, root
+
+
+def _plan(tmp_path, rows, **extra):
+    recipe, root = _recipe(tmp_path)
+    other = make_rugd_tree(tmp_path / "other", frames=2, size=(48, 64), seed=5)
+    doc = {"name": "tiny", "base_recipe": str(recipe), "out_dir": str(tmp_path / "runs"), "rows": rows,
+           "test_sets": {"held_out": {"dataset": "rugd", "root": str(root)},
+                         "shifted": {"dataset": "rugd", "root": str(other)}}, **extra}
+    path = tmp_path / "plan.yaml"
+    path.write_text(yaml.safe_dump(doc))
+    return path
+
+
+def test_every_row_is_the_common_recipe_with_only_its_network_and_seed_changed(tmp_path):
+    plan = load_plan(_plan(tmp_path, {"linear_r32": [0], "r16_no_ga": [1], "segformer": [2]}))
+    base = run_config(plan, "r16_no_ga", 1)
+    linear = run_config(plan, "linear_r32", 0)
+    segformer = run_config(plan, "segformer", 2)
+    for cfg in (linear, segformer):
+        assert (cfg.data, cfg.optim, cfg.iterations, cfg.batch_size) == (base.data, base.optim, 2, 2)
+    assert (linear.model.variant, linear.model.bottleneck_stage) == ("ganav-linear", 3)
+    assert segformer.model.variant == "segformer-b0" and segformer.seed == 2
+    assert base.loss.ga_weight == 0.0 and linear.loss.ga_weight == 1.0
+    assert base.output_dir == run_dir(plan, "r16_no_ga", 1) == tmp_path / "runs" / "r16_no_ga_seed1"
+
+
+@pytest.mark.parametrize("rows, message", [
+    ({"r17": [0]}, "rows.r17: unknown row; use one of single, linear"),
+    ({"r16": [0, 0]}, "rows.r16: expected a list of distinct non-negative integer seeds"),
+    ({"r16": "0"}, "rows.r16: expected a list"),
+])
+def test_a_bad_plan_names_the_key_and_what_is_allowed(tmp_path, rows, message):
+    with pytest.raises(ConfigError, match=message):
+        load_plan(_plan(tmp_path, rows))
+
+
+def test_a_plan_refuses_unknown_keys_and_a_fine_tuning_recipe(tmp_path):
+    with pytest.raises(ConfigError, match="seeds: unknown key; allowed: base_recipe"):
+        load_plan(_plan(tmp_path, {"r16": [0]}, seeds=[0]))
+    path = _plan(tmp_path, {"r16": [0]})
+    recipe = tmp_path / "recipe.yaml"
+    recipe.write_text(yaml.safe_dump({**yaml.safe_load(recipe.read_text()), "init_checkpoint": "x.pt"}))
+    with pytest.raises(ConfigError, match="init_checkpoint is set"):
+        load_plan(path)
+
+
+def test_spread_is_the_mean_and_sample_deviation():
+    s = spread([80.0, 82.0, 87.0])
+    assert s["mean"] == pytest.approx(83.0) and s["std"] == pytest.approx(statistics.stdev([80, 82, 87]))
+    assert (s["min"], s["max"], s["n"]) == (80.0, 87.0, 3)
+    assert spread([81.5])["std"] is None and spread([])["n"] == 0
+
+
+def test_a_difference_is_noise_unless_it_exceeds_twice_the_larger_seed_deviation():
+    def row(mean, std):
+        return {"summary": {"held_out": {"mIoU": {"mean": mean, "std": std, "n": 3}}}}
+
+    report = {"rows": {"r8": row(85.0, 0.5), "linear": row(84.2, 0.3), "segformer": row(86.5, 0.4),
+                       "r16": row(80.0, None)}}
+    verdicts = {c["claim"]: c["verdict"] for c in comparisons(report, "held_out")}
+    assert verdicts["GA head over linear fusion at 1/8"] == "within noise"  # 0.8 <= 2 x 0.5
+    assert verdicts["GA-Nav-r8 over SegFormer-B0"] == "contradicts the paper"  # -1.5, paper +2.25
+    assert verdicts["GA-Nav-r16 over SegFormer-B0"] == "noise unknown (one seed)"
+
+
+def test_train_then_report_tabulates_the_eval_figures_of_every_run(tmp_path, capsys):
+    plan_path = _plan(tmp_path, {"r32": [0, 1], "linear": [0], "segformer": [0]})
+    assert main(["bench", "paper", "train", "--plan", str(plan_path), "--rows", "r32", "linear"]) == 0
+    plan = load_plan(plan_path)
+    finals = {(r, s): run_dir(plan, r, s) / "final.pt" for r, s in (("r32", 0), ("r32", 1), ("linear", 0))}
+    assert all(f.is_file() for f in finals.values())
+    assert not (run_dir(plan, "segformer", 0) / "final.pt").exists()
+    stamps = {k: f.stat().st_mtime_ns for k, f in finals.items()}
+    assert main(["bench", "paper", "train", "--plan", str(plan_path), "--rows", "r32"]) == 0
+    assert {k: f.stat().st_mtime_ns for k, f in finals.items()} == stamps  # done runs are not retrained
+    assert "exists, skipped" in capsys.readouterr().out
+
+    out = tmp_path / "tables.md"
+    assert main(["bench", "paper", "report", "--plan", str(plan_path), "--out", str(out), "--rounds", "1",
+                 "--runtime-size", "64", "64", "--threads", "1", "--workers", "0"]) == 0
+    report = json.loads(out.with_suffix(".json").read_text())
+    assert report["missing"] == [{"row": "segformer", "seed": 0,
+                                  "checkpoint": str(run_dir(plan, "segformer", 0) / "final.pt")}]
+    # Each run's cell is what `ganav eval` prints for it; the row's is their mean and sample deviation.
+    evals = []
+    for seed in (0, 1):
+        eval_json = tmp_path / f"eval{seed}.json"
+        assert main(["eval", "--checkpoint", str(finals[("r32", seed)]), "--dataset", "rugd",
+                     "--root", str(tmp_path / "other"), "--split", "all", "--workers", "0",
+                     "--json", str(eval_json)]) == 0
+        evals.append(json.loads(eval_json.read_text()))
+        assert report["rows"]["r32"]["runs"][str(seed)]["sets"]["shifted"]["mIoU"] == evals[-1]["mIoU"]
+    summary = report["rows"]["r32"]["summary"]["shifted"]
+    assert summary["mIoU"]["mean"] == pytest.approx(statistics.fmean(e["mIoU"] for e in evals))
+    assert summary["mIoU"]["std"] == pytest.approx(statistics.stdev(e["mIoU"] for e in evals))
+    # The rocket photo: every pixel goes to some group.
+    shares = report["rows"]["linear"]["runs"]["0"]["rocket"]
+    assert sum(shares.values()) == pytest.approx(100.0, abs=0.1)
+    assert set(report["runtime"]["rows"]) == {"r32", "linear"}
+    assert report["runtime"]["rows"]["r32"]["params_m"] == pytest.approx(6.19, abs=0.01)
+    assert all(f["peak_mib"] > 0 and f["img_per_s"] > 0 for f in report["runtime"]["rows"].values())
+    text = out.read_text()
+    assert text == render_markdown(report)
+    assert "| GA-Nav-r32 (GA head at 1/32) |" in text and "84.90" in text  # the paper's figure beside ours
+    assert "± " in text and "(1 seed)" in text and "Not trained yet: segformer seed 0." in text
