@@ -2,7 +2,7 @@
 import numpy as np
 
 from ganav_core.groups import RUGD_CLASS_ID
-from ganav_core.sim.nav_metrics import most_navigable_classes, path_length, trajectory_selection
+from ganav_core.sim.nav_metrics import most_navigable_classes, off_surface_classes, path_length, trajectory_selection
 from ganav_core.sim.scenarios import make_world
 
 
@@ -24,3 +24,18 @@ def test_selection_weights_by_length():
     xy = np.array([[-2.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [4.0, 0.0]])  # 1 m on, then 2 m and 3 m off
     assert trajectory_selection(Strip(), xy, np.array([9])) == 1.0 / 6.0
     assert path_length([[0, 0], [3, 4], [3, 5]]) == 6.0
+
+
+def test_off_surface_length_is_split_by_class_and_adds_up_with_selection():
+    class Bands:  # concrete (22) for x < 0, asphalt (9) for 0 <= x < 2, grass (2) beyond
+        @staticmethod
+        def class_at(x, y):
+            x = np.asarray(x)
+            return np.where(x < 0, 22, np.where(x < 2, 9, 2))
+
+    xy = np.array([[-3.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [5.0, 0.0]])  # midpoints: -2, 0, 3 at 2, 2, 4 m
+    off = off_surface_classes(Bands(), xy, np.array([22]))
+    assert off == {"grass": 4.0 / 8.0, "asphalt": 2.0 / 8.0}
+    assert list(off) == ["grass", "asphalt"]  # largest first
+    assert trajectory_selection(Bands(), xy, np.array([22])) + sum(off.values()) == 1.0
+    assert off_surface_classes(Bands(), xy[:1], np.array([22])) == {}

@@ -65,3 +65,28 @@ def test_water_or_a_wall_of_poles_closes_the_way_for_both():
     assert not full_knowledge_route(make_test_world(classes=GRASS, obstacles=poles), "jackal").exists
     wide = [pole(30.0, y, 0.05) for y in np.arange(0.5, 60.0, 1.6)]
     assert full_knowledge_route(make_test_world(classes=GRASS, obstacles=wide), "jackal").exists
+
+
+def u_walkway(top: float) -> np.ndarray:
+    """Grass with a 2 m wide concrete walkway: up from the start (5, 30) to y = top, across to x = 55,
+    down to the goal (55, 30)."""
+    centres = cell_centres(N)
+    x, y = centres[None, :], centres[:, None]
+    legs = ((np.abs(x - 5.0) <= 1.0) | (np.abs(x - 55.0) <= 1.0)) & (y >= 29.0) & (y <= top + 1.0)
+    across = (np.abs(y - top) <= 1.0) & (x >= 4.0) & (x <= 56.0)
+    return np.where(legs | across, C["concrete"], C["grass"]).astype(np.uint8)
+
+
+@pytest.mark.parametrize("top, on_walkway", [(40.0, True), (58.0, False)])
+def test_the_least_cost_route_keeps_to_a_walkway_while_its_detour_is_cheaper_than_the_grass(top, on_walkway):
+    # Flat ground, so only the group costs price the cells: grass (rough, 20) costs 1 + 5 x 0.2 = 2 per
+    # metre, concrete (smooth, 0) 1. Over the grass: 50 m x 2 = 100. Along the walkway's inner edges:
+    # 9 + 48 + 9 m, plus the octile (sqrt 2 - 1) x 1 m of stepping from each leg's centre line to its
+    # inner edge: 66.8 at top = 40 (cheaper); about 102 at top = 58 (dearer than the grass).
+    check = full_knowledge_route(make_test_world(classes=u_walkway(top)), "jackal")
+    if on_walkway:
+        assert check.least_cost_selection > 0.95
+        assert check.least_cost_length_m == pytest.approx(66.0 + 2 * (math.sqrt(2.0) - 1.0), abs=0.3)
+    else:
+        assert check.least_cost_selection < 0.1  # only the legs' 1 m beside the start and the goal
+        assert check.least_cost_length_m == pytest.approx(50.0, abs=1.0)

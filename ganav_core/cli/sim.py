@@ -43,15 +43,20 @@ def register(sub) -> None:
     p.add_argument("--seeds", type=int, nargs=2, default=(1, 10), metavar=("FIRST", "LAST"),
                    help="world seeds, inclusive (default 1 10: the navigation table's)")
     p.add_argument("--robot", default="jackal", help="robot name (params/robots) or robot file")
+    p.add_argument("--grouping", metavar="NAME|FILE",
+                   help="grouping whose group costs price the least-cost route (default: the shipped checkpoint's, "
+                        "as the navigation benchmark's ground-truth planner)")
     p.add_argument("--json", metavar="FILE", help="also write the checks as JSON")
     p.set_defaults(func=_routes)
 
 
 def _routes(args) -> int:
+    import math
     from dataclasses import asdict
     from pathlib import Path
 
     from ..errors import GanavError
+    from ..groups.grouping import load_grouping
     from ..nav_bench.routes import full_knowledge_route
     from ..sim.scenarios import make_world
     from ..sim.world import SCENARIOS
@@ -59,21 +64,38 @@ def _routes(args) -> int:
     first, last = args.seeds
     if first < 0 or last < first:
         raise GanavError(f"--seeds: want 0 <= FIRST <= LAST, got {first} {last}")
+    grouping = load_grouping(args.grouping) if args.grouping else _shipped_grouping()
     rows = []
     for scenario in args.scenario or SCENARIOS:
-        found = 0
+        found, selections = 0, []
         for seed in range(first, last + 1):
-            check = full_knowledge_route(make_world(scenario, seed), args.robot)
+            check = full_knowledge_route(make_world(scenario, seed), args.robot, grouping)
             found += check.exists
             route = f"route {check.length_m:.1f} m" if check.exists else "no route"
-            print(f"{scenario} seed {seed}: {route} (straight {check.straight_m:.1f} m); terrain too steep or stepped "
-                  f"{100 * check.terrain_lethal:.1f} %, blocked {100 * check.blocked:.1f} % of the world", flush=True)
+            cheapest = ""
+            if check.exists and math.isfinite(check.least_cost_selection):
+                selections.append(check.least_cost_selection)
+                cheapest = (f"; least-cost route {check.least_cost_length_m:.1f} m, "
+                            f"{100 * check.least_cost_selection:.1f} % on the most navigable surface")
+            print(f"{scenario} seed {seed}: {route} (straight {check.straight_m:.1f} m){cheapest}; terrain too steep "
+                  f"or stepped {100 * check.terrain_lethal:.1f} %, blocked {100 * check.blocked:.1f} % of the world",
+                  flush=True)
             rows.append({"scenario": scenario, "seed": seed, **asdict(check)})
-        print(f"{scenario}: {found} of {last - first + 1} worlds have a route for {args.robot}")
+        mean = f"; least-cost selection {100 * sum(selections) / len(selections):.1f} % mean" if selections else ""
+        print(f"{scenario}: {found} of {last - first + 1} worlds have a route for {args.robot}{mean}")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.json).write_text(json.dumps({"robot": args.robot, "worlds": rows}, indent=1, allow_nan=True))
+        Path(args.json).write_text(json.dumps({"robot": args.robot, "grouping": grouping.name, "worlds": rows},
+                                              indent=1, allow_nan=True))
     return 0
+
+
+def _shipped_grouping():
+    from ..checkpoint import load_checkpoint
+    from ..groups.grouping import Grouping
+    from ..inference import default_checkpoint
+
+    return Grouping.from_metadata(load_checkpoint(default_checkpoint()).meta["grouping"])
 
 
 def _dataset(args) -> int:

@@ -32,7 +32,12 @@ from ..planner.costs import lethal_cells
 from ..planner.schedule import CommandSchedule, PublishGate
 from ..robots import load_robot
 from ..sim.expert import expert_route, route_point
-from ..sim.nav_metrics import false_forbidden_regions, trajectory_roughness, trajectory_selection
+from ..sim.nav_metrics import (
+    false_forbidden_regions,
+    off_surface_classes,
+    trajectory_roughness,
+    trajectory_selection,
+)
 from ..sim.robot import SimEventKind, footprint_samples
 from ..sim.scenarios import make_world
 from ..sim.schedule import SensorSchedule, ticks_between
@@ -57,6 +62,7 @@ class TrialResult:
     straight_distance_m: float = 0.0
     roughness: float = float("nan")
     selection: float = float("nan")
+    off_surface: dict = field(default_factory=dict)  # RUGD class -> share of the length off the best surface
     frames: int = 0  # camera frames segmented
     false_forbidden_frames: int = 0  # of those, frames with a false forbidden region
     recoveries: int = 0  # recovery behaviours the navigator ran (clear, back up, spin, wait)
@@ -257,6 +263,7 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
     result.path_length_m = path_length(track[:, 1:3])
     result.roughness = trajectory_roughness(track[:, 1:4])
     result.selection = trajectory_selection(world, track[:, 1:3])
+    result.off_surface = {k: round(v, 4) for k, v in off_surface_classes(world, track[:, 1:3]).items()}
     result.frames = len(false_regions)
     result.recoveries = nav.recovery.total
     result.false_forbidden_frames = int(np.count_nonzero(np.asarray(false_regions) > 0))

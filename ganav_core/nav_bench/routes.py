@@ -23,11 +23,14 @@ from skimage.graph import MCP_Geometric
 
 from ..costmap.config import TerrainCosts
 from ..costmap.elevation import terrain_terms
+from ..geometry import path_length
 from ..groups import GROUP_NAMES
+from ..groups.grouping import Grouping, load_grouping
 from ..planner import blocking_radius, load_planner_config
 from ..planner.costs import disk_kernel
 from ..planner.search import nearest_cell
 from ..robots import load_robot, load_robot_section
+from ..sim.nav_metrics import trajectory_selection
 from ..sim.robot import solid_circles
 from ..sim.world import WATER, World
 from .loop import node_costmap_config
@@ -40,16 +43,24 @@ class RouteCheck:
     straight_m: float  # start to goal
     terrain_lethal: float  # share of the world's cells too steep or stepped for the robot
     blocked: float  # share of cells blocked (lethal or within the blocking radius)
+    # Share of the least-cost route (the planner's step costs on ground-truth groups and terrain, the
+    # whole world known) on the most navigable surface: what a planner with full knowledge selects.
+    least_cost_selection: float = math.nan
+    least_cost_length_m: float = math.nan
 
 
-def full_knowledge_route(world: World, robot: str = "jackal") -> RouteCheck:
+def full_knowledge_route(world: World, robot: str = "jackal", grouping: Grouping | None = None) -> RouteCheck:
     """The route check for one world and robot (name or robot file), at the costmap node's
-    resolution, neighbourhood and obstacle radius (params/costmap.yaml)."""
+    resolution, neighbourhood and obstacle radius (params/costmap.yaml). The least-cost route prices
+    each cell as the planner does (1 + cost_weight x cost / 100 per metre), its cost the robot file's
+    group cost of the world's class in `grouping` (default rugd_6; unknown groups at the planner's
+    unknown cost) plus the terrain cost, the inflation ramp left out."""
     costmap = node_costmap_config(robot, GROUP_NAMES)
     resolution, neighbourhood, obstacle_radius = costmap.resolution, costmap.neighbourhood, costmap.obstacle_radius
     profile = load_robot(robot)
     terrain = load_robot_section(robot, TerrainCosts, "costmap")
-    radius = blocking_radius(load_planner_config(robot).search, profile)
+    search = load_planner_config(robot).search
+    radius = blocking_radius(search, profile)
     x0, x1, y0, y1 = world.extent
     cols, rows = int(round((x1 - x0) / resolution)), int(round((y1 - y0) / resolution))
     x = x0 + (np.arange(cols) + 0.5) * resolution
@@ -63,7 +74,8 @@ def full_knowledge_route(world: World, robot: str = "jackal") -> RouteCheck:
     terms = terrain_terms(np.ones_like(heights), heights, flat, heights, heights, known, resolution, terrain,
                           neighbourhood, int(round(obstacle_radius / resolution)))
     terrain_lethal = terms.cost >= 100
-    lethal = terrain_lethal | (world.class_at(gx, gy) == WATER)
+    classes = world.class_at(gx, gy)
+    lethal = terrain_lethal | (classes == WATER)
     for cx, cy, r, _ in solid_circles(world, profile.limits.ground_clearance):
         c_lo, c_hi = max(int((cx - r - x0) / resolution), 0), min(int((cx + r - x0) / resolution) + 2, cols)
         r_lo, r_hi = max(int((cy - r - y0) / resolution), 0), min(int((cy + r - y0) / resolution) + 2, rows)
@@ -80,7 +92,7 @@ def full_knowledge_route(world: World, robot: str = "jackal") -> RouteCheck:
 
     reach = int(round(1.0 / resolution))
     start, goal = nearest_cell(free, cell(world.start), reach), nearest_cell(free, cell(world.goal), reach)
-    length = math.nan
+    length = selection = cheapest_length = math.nan
     exists = False
     if start is not None and goal is not None:
         labels = cv2.connectedComponents(free.astype(np.uint8), connectivity=8)[1]
@@ -89,4 +101,26 @@ def full_knowledge_route(world: World, robot: str = "jackal") -> RouteCheck:
             mcp = MCP_Geometric(np.where(free, 1.0, np.inf), fully_connected=True, sampling=(resolution, resolution))
             cumulative, _ = mcp.find_costs([start], [goal])
             length = float(cumulative[goal])
-    return RouteCheck(exists, length, straight, float(terrain_lethal.mean()), float(blocked.mean()))
+            cost = np.minimum(_group_costs(grouping or load_grouping("rugd_6"), terrain, search)[classes]
+                              + terms.cost, 100.0)
+            step = np.where(free & (cost < search.lethal_cost), 1.0 + search.cost_weight * cost / 100.0, np.inf)
+            mcp = MCP_Geometric(step, fully_connected=True, sampling=(resolution, resolution))
+            cumulative, _ = mcp.find_costs([start], [goal])
+            if np.isfinite(cumulative[goal]):
+                cells = np.asarray(mcp.traceback(goal), float)
+                xy = np.stack([x0 + (cells[:, 1] + 0.5) * resolution, y0 + (cells[:, 0] + 0.5) * resolution], 1)
+                selection = trajectory_selection(world, xy)
+                cheapest_length = path_length(xy)
+    return RouteCheck(exists, length, straight, float(terrain_lethal.mean()), float(blocked.mean()), selection,
+                      cheapest_length)
+
+
+def _group_costs(grouping: Grouping, terrain: TerrainCosts, search) -> np.ndarray:
+    """Cost 0..100 per RUGD class id (256 entries): its group's cost in the robot file, unknown groups
+    (cost -1, or none listed) and ignored classes at the planner's unknown cost."""
+    per_group = np.array([terrain.group_costs.get(name, -1) for name in grouping.group_names], float)
+    per_group[per_group < 0] = search.unknown_cost
+    lut = np.full(256, float(search.unknown_cost))
+    known = grouping.lut < len(per_group)
+    lut[known] = per_group[grouping.lut[known]]
+    return lut

@@ -29,6 +29,30 @@ def most_navigable_classes(world: World, min_share: float = 0.1) -> np.ndarray:
     return np.zeros(0, np.uint8)
 
 
+def off_surface_classes(world: World, xy: np.ndarray, classes: np.ndarray | None = None) -> dict[str, float]:
+    """Where the driven length off the most navigable surface went: RUGD class name -> share (0..1) of
+    the whole driven length (segment midpoints), largest first. With `trajectory_selection` the shares
+    add up to 1: they tell an equally smooth road taken instead of the walkway from grass cut across."""
+    from ..groups import RUGD_CLASSES
+
+    xy = np.asarray(xy, float).reshape(-1, 2)
+    if len(xy) < 2:
+        return {}
+    classes = most_navigable_classes(world) if classes is None else classes
+    seg = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+    total = seg.sum()
+    if total == 0:
+        return {}
+    mid = 0.5 * (xy[1:] + xy[:-1])
+    at = world.class_at(mid[:, 0], mid[:, 1]).astype(np.int64)
+    off = ~np.isin(at, classes)
+    lengths = np.bincount(at[off], weights=seg[off], minlength=256)
+    order = np.argsort(-lengths)
+    names = {c.id: c.name for c in RUGD_CLASSES}
+    return {names.get(int(c), "outside" if c == 255 else str(int(c))): float(lengths[c] / total)
+            for c in order if lengths[c] > 0}
+
+
 def trajectory_selection(world: World, xy: np.ndarray, classes: np.ndarray | None = None) -> float:
     """Share (0..1) of the driven length on the most navigable surface (segment midpoints)."""
     xy = np.asarray(xy, float).reshape(-1, 2)
