@@ -238,7 +238,12 @@ def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius
     ga, gb, _ = wide.fit(ground)
     ga, gb = _gentlest_neighbour(np.where(known, ga, 0.0), np.where(known, gb, 0.0), known)
     spread = np.where(known, zmax - zmin, 0.0)
-    step = _step_heights(m, spread, ground if obstacle_radius > 0 else None, known, ga, gb, resolution, height_noise)
+    wheel, rise = _step_heights(m, spread, ground if obstacle_radius > 0 else None, known, ga, gb, resolution,
+                                height_noise)
+    # What stands above the opened ground (a rock's gentle flank) is lethal once it reaches the step
+    # limit; below that it adds nothing, so a graded walkway a few cm above the hillside it crosses
+    # costs what its wheels meet (the steps between neighbours), not its height above the slope.
+    step = np.where(rise >= costs.step_critical_m, np.maximum(wheel, rise), wheel)
     cost = terrain_cost(slope, step, roughness, known, costs)
     return TerrainTerms(slope.astype(np.float32), step, roughness.astype(np.float32), cost)
 
@@ -276,11 +281,12 @@ def _opening(heights: np.ndarray, known: np.ndarray, radius: int) -> np.ndarray:
     return cv2.dilate(eroded, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=-np.inf)
 
 
-def _step_heights(mean, spread, ground, known, a, b, resolution, noise) -> np.ndarray:
-    """The largest of: the rise of a cell's mean height over a 3x3 neighbour's less the ground
-    plane's rise between them; its mean over the opened ground (the top-hat); and the height range
-    of its own points less the LiDAR's noise (a face inside one cell). Means make the first two
-    insensitive to noise; what a plane puts between two points of a cell or two centroids is
+def _step_heights(mean, spread, ground, known, a, b, resolution, noise) -> tuple[np.ndarray, np.ndarray]:
+    """(wheel, rise) per cell. wheel: the larger of the rise of a cell's mean height over a 3x3
+    neighbour's less the ground plane's rise between them, and the height range of its own points
+    less the LiDAR's noise (a face inside one cell): the steps a wheel meets. rise: its mean over
+    the opened ground (the top-hat; zeros without `ground`). Means make the neighbour and top-hat
+    terms insensitive to noise; what a plane puts between two points of a cell or two centroids is
     taken off each."""
     height = np.where(known, mean, -np.inf).astype(np.float32)
     below = np.pad(np.where(known, mean, np.inf).astype(np.float32), 1, constant_values=np.inf)
@@ -296,13 +302,14 @@ def _step_heights(mean, spread, ground, known, a, b, resolution, noise) -> np.nd
         if dr:
             np.add(tmp, b32, out=tmp) if dr > 0 else np.subtract(tmp, b32, out=tmp)
         np.maximum(step, tmp, out=step)
-    if ground is not None:
-        np.maximum(step, height - ground.astype(np.float32), out=step)
     gradient = np.hypot(a, b).astype(np.float32) * np.float32(resolution)
-    step -= gradient * np.float32(math.sqrt(0.5))  # centroids sit up to half a cell off centre
+    off_centre = gradient * np.float32(math.sqrt(0.5))  # centroids sit up to half a cell off centre
+    step -= off_centre
     own = spread.astype(np.float32) - gradient * np.float32(math.sqrt(2.0)) - np.float32(noise)
     np.maximum(step, own, out=step)
-    return np.where(known, np.clip(step, 0.0, None), 0.0).astype(np.float32)
+    rise = (height - ground.astype(np.float32) - off_centre) if ground is not None else np.zeros_like(step)
+    return (np.where(known, np.clip(step, 0.0, None), 0.0).astype(np.float32),
+            np.where(known, np.clip(rise, 0.0, None), 0.0).astype(np.float32))
 
 
 def terrain_cost(slope, step, roughness, known, costs: TerrainCosts) -> np.ndarray:
