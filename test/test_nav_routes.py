@@ -67,13 +67,14 @@ def test_water_or_a_wall_of_poles_closes_the_way_for_both():
     assert full_knowledge_route(make_test_world(classes=GRASS, obstacles=wide), "jackal").exists
 
 
-def u_walkway(top: float) -> np.ndarray:
-    """Grass with a 2 m wide concrete walkway: up from the start (5, 30) to y = top, across to x = 55,
-    down to the goal (55, 30)."""
+def u_walkway(top: float, half_width: float = 1.0) -> np.ndarray:
+    """Grass with a concrete walkway 2 x `half_width` wide: up from the start (5, 30) to y = top,
+    across to x = 55, down to the goal (55, 30)."""
     centres = cell_centres(N)
     x, y = centres[None, :], centres[:, None]
-    legs = ((np.abs(x - 5.0) <= 1.0) | (np.abs(x - 55.0) <= 1.0)) & (y >= 29.0) & (y <= top + 1.0)
-    across = (np.abs(y - top) <= 1.0) & (x >= 4.0) & (x <= 56.0)
+    w = half_width
+    legs = ((np.abs(x - 5.0) <= w) | (np.abs(x - 55.0) <= w)) & (y >= 29.0) & (y <= top + w)
+    across = (np.abs(y - top) <= w) & (x >= 5.0 - w) & (x <= 55.0 + w)
     return np.where(legs | across, C["concrete"], C["grass"]).astype(np.uint8)
 
 
@@ -90,3 +91,15 @@ def test_the_least_cost_route_keeps_to_a_walkway_while_its_detour_is_cheaper_tha
     else:
         assert check.least_cost_selection < 0.1  # only the legs' 1 m beside the start and the goal
         assert check.least_cost_length_m == pytest.approx(50.0, abs=1.0)
+
+
+def test_a_walkway_graded_a_few_cm_above_the_ground_keeps_its_route():
+    # The walkway of the test above (top = 40), 1.5 m wide (narrower than the 1.9 m obstacle window,
+    # so the opened ground runs under it), laid 5 cm proud of flat grass, below the Jackal's step
+    # limit: a wheel on it meets only the curb where it joins the grass, so the least-cost route keeps
+    # to it as if it were flush (its height above the opened ground is no cost of its own).
+    classes = u_walkway(40.0, half_width=0.75)
+    heights = np.where(classes == C["concrete"], 0.05, 0.0).astype(np.float32)
+    check = full_knowledge_route(make_test_world(classes=classes, heights=heights), "jackal")
+    assert check.exists and check.terrain_lethal == 0.0
+    assert check.least_cost_selection > 0.95
