@@ -18,6 +18,7 @@
       self_filter_margin: 0.1      # m round the footprint: returns off the robot itself are dropped
       neighbourhood: 1             # cells: plane-fit and step radius
       obstacle_radius: 0.9         # m: obstacles up to twice as wide are lethal over their footprint
+      bump_radius: 0.4             # m: below the step limit, only bumps up to twice as wide cost their height
       height_noise: 0.02           # m: height ranges within one cell up to this are LiDAR noise
       decay_time: 30.0             # s; cells not seen for longer are dropped (0 keeps them)
       # decay_keep_radius: 2.4     # m round the robot where cells never decay (unset: the LiDAR's blind

@@ -298,14 +298,14 @@ def test_a_cloud_in_another_frame_gives_the_same_layer_with_that_frame_in_base_l
         assert err.value.kind == "sensor_pose"
 
 
-def _terms_of(heights: np.ndarray, obstacle_radius: int = 9):
+def _terms_of(heights: np.ndarray, obstacle_radius: int = 9, bump_radius: int = 4):
     """terrain_terms of a grid of exact heights (one point per cell, every cell known), 0.1 m cells."""
     from ganav_core.costmap.elevation import terrain_terms
 
     ones = np.ones_like(heights)
     terrain = load_robot_section("jackal", TerrainCosts, "costmap")
     return terrain_terms(ones, heights, np.zeros_like(heights), heights, heights, np.ones(heights.shape, bool),
-                         0.1, terrain, 1, obstacle_radius)
+                         0.1, terrain, 1, obstacle_radius, bump_radius=bump_radius)
 
 
 @pytest.mark.parametrize("height, lethal", [(0.05, False), (0.12, True)])
@@ -313,7 +313,8 @@ def test_what_stands_above_the_ground_is_lethal_at_the_step_limit_and_free_below
     # 10 m x 10 m, flat: a graded walkway 1.6 m wide crossing the whole grid and a 1.2 m square lump,
     # each `height` above the ground, both narrower than the 1.9 m obstacle window. The Jackal's step
     # limit is 0.08 m: at 0.12 m both are lethal all over (as a wide smooth rock is); at 0.05 m a
-    # wheel on top meets no step, so away from their edges they cost what flat ground costs (0).
+    # wheel on top meets no step, and both are wider than the 0.9 m bump square, so away from their
+    # edges they cost about what flat ground costs (0).
     strip = np.zeros((100, 100), np.float32)
     strip[42:58, :] = height
     lump = np.zeros((100, 100), np.float32)
@@ -323,7 +324,10 @@ def test_what_stands_above_the_ground_is_lethal_at_the_step_limit_and_free_below
     if lethal:
         assert (inside_strip == 100).all() and (inside_lump == 100).all()
     else:
-        assert inside_strip.max() == 0 and inside_lump.max() == 0
+        # Flush, the step term would price them at 99 x 0.4 x 0.05 / 0.08 = 25; what is left comes
+        # from the bump square's trend plane tilting towards the curb and fades to 0 mid-way.
+        assert inside_strip.max() <= 10 and inside_lump.max() <= 10
+        assert inside_strip[4:6].max() == 0 and inside_lump[3:5, 3:5].max() == 0
         # The curb itself is still a step a wheel meets (read low: the ground plane there tilts).
         edges = _terms_of(strip).step[[41, 42, 57, 58], 10:90]
         assert 0.02 < edges.max() < height + 0.01

@@ -90,6 +90,9 @@ class CostmapConfig:
     # Obstacles up to twice this wide are steps over their whole footprint, not only at their rim
     # (a top-hat); 0 turns that off. Convex creases (a ramp's top) read up to ~slope change x radius / 2.
     obstacle_radius: float = field(default=0.9, metadata={"min": 0.0, "max": 5.0})  # m
+    # Below the step limit, height above the ground counts only for bumps up to twice this wide:
+    # a wider raised surface (a graded walkway) costs only its edges. Clipped at obstacle_radius.
+    bump_radius: float = field(default=0.4, metadata={"min": 0.0, "max": 5.0})  # m
     # Height ranges within one cell up to this are LiDAR noise, not a step (m).
     height_noise: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0})
     decay_time: float = field(default=30.0, metadata={"min": 0.0})  # s; older cells are dropped; 0 keeps all

@@ -12,7 +12,9 @@ steps (rims, ledges, cliffs); (b) the top-hat: its mean over the morphological o
 means with an `obstacle_radius` square (planes and valleys pass an opening unchanged, anything
 narrower than the square is removed, so a box is a step over its whole footprint, its top
 included), taken of the heights less their trend plane so that heights rising into cells without
-data do not sink the opening there; (c) the height range of its own points less the LiDAR noise (a
+data do not sink the opening there; it counts once it reaches the step limit, and below that only
+as far as the top-hat of a `bump_radius` square reaches (a bump is felt, a graded walkway a few cm
+above the slope it crosses is not); (c) the height range of its own points less the LiDAR noise (a
 face inside the cell).
 The ground plane comes from the opened heights, so a box edge in the window does not tilt it.
 Each term is value / critical, clipped at 1; the cost is their weighted sum x 99, and a slope or
@@ -154,11 +156,14 @@ def _box(array: np.ndarray, radius: int) -> np.ndarray:
 
 def terrain_terms(count: np.ndarray, mean: np.ndarray, m2: np.ndarray, zmin: np.ndarray, zmax: np.ndarray,
                   known: np.ndarray, resolution: float, costs: TerrainCosts, radius: int = 1,
-                  obstacle_radius: int = 4, height_noise: float = 0.02) -> TerrainTerms:
-    """Slope, step, roughness and cost of every cell from its height statistics (radii in cells)."""
+                  obstacle_radius: int = 4, height_noise: float = 0.02, bump_radius: int | None = None
+                  ) -> TerrainTerms:
+    """Slope, step, roughness and cost of every cell from its height statistics (radii in cells;
+    `bump_radius` None: the obstacle radius, whose top-hat then counts below the step limit too)."""
+    bump_radius = obstacle_radius if bump_radius is None else min(bump_radius, obstacle_radius)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # empty windows: masked by `known`
         return _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius, obstacle_radius,
-                              height_noise)
+                              height_noise, bump_radius)
 
 
 class _Neighbourhoods:
@@ -221,7 +226,7 @@ def _robust_fit(near: _Neighbourhoods, wide: _Neighbourhoods, resolution: float,
 
 
 def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius, obstacle_radius,
-                   height_noise) -> TerrainTerms:
+                   height_noise, bump_radius) -> TerrainTerms:
     # Heights about a reference keep float32 exact enough (odom z can be far from 0).
     reference = float(mean[known].mean()) if known.any() else 0.0
     m = np.where(known, mean - reference, 0.0).astype(np.float32)
@@ -241,9 +246,15 @@ def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius
     wheel, rise = _step_heights(m, spread, ground if obstacle_radius > 0 else None, known, ga, gb, resolution,
                                 height_noise)
     # What stands above the opened ground (a rock's gentle flank) is lethal once it reaches the step
-    # limit; below that it adds nothing, so a graded walkway a few cm above the hillside it crosses
-    # costs what its wheels meet (the steps between neighbours), not its height above the slope.
-    step = np.where(rise >= costs.step_critical_m, np.maximum(wheel, rise), wheel)
+    # limit. Below it, only what also stands above the bump square's opened ground counts: a bump
+    # (a root, a stone) is felt by a wheel, a graded walkway a few cm above the hillside it crosses
+    # is not (it is wider than the bump square), so it costs what its curbs cost.
+    if 0 < bump_radius < obstacle_radius:
+        bump = np.where(known, m - _ground(m, known, resolution, bump_radius), 0.0).astype(np.float32)
+        below = np.maximum(wheel, np.minimum(rise, bump))
+    else:
+        below = np.maximum(wheel, rise)
+    step = np.where(rise >= costs.step_critical_m, np.maximum(wheel, rise), below)
     cost = terrain_cost(slope, step, roughness, known, costs)
     return TerrainTerms(slope.astype(np.float32), step, roughness.astype(np.float32), cost)
 

@@ -282,7 +282,8 @@ class Costmap:
             self._terms = terrain_terms(w["count"], w["mean"], w["m2"], w["zmin"], w["zmax"], w["count"] > 0,
                                         self.config.resolution, self.terrain, self.config.neighbourhood,
                                         int(round(self.config.obstacle_radius / self.config.resolution)),
-                                        self.config.height_noise)
+                                        self.config.height_noise,
+                                        int(round(self.config.bump_radius / self.config.resolution)))
         return self._terms
 
     def layer(self, name: str = "fused") -> np.ndarray:

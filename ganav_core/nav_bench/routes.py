@@ -72,7 +72,8 @@ def full_knowledge_route(world: World, robot: str = "jackal", grouping: Grouping
     known = np.ones((rows, cols), bool)
     flat = np.zeros_like(heights)
     terms = terrain_terms(np.ones_like(heights), heights, flat, heights, heights, known, resolution, terrain,
-                          neighbourhood, int(round(obstacle_radius / resolution)))
+                          neighbourhood, int(round(obstacle_radius / resolution)),
+                          bump_radius=int(round(costmap.bump_radius / resolution)))
     terrain_lethal = terms.cost >= 100
     classes = world.class_at(gx, gy)
     lethal = terrain_lethal | (classes == WATER)
