@@ -37,6 +37,8 @@ def add_arguments(p) -> None:
     p.add_argument("--resolution", type=float, default=0.1)
     p.add_argument("--projection", choices=["flat", "elevation"], default="flat")
     p.add_argument("--updates", type=int, default=60, help="timed updates (default 60)")
+    p.add_argument("--bump-radius", type=float, default=None,
+                   help="costmap bump_radius in m (default 0.4; the obstacle radius, 0.9, turns it off)")
 
 
 def _one_thread() -> set | None:
@@ -79,6 +81,8 @@ def _inputs(args, profile):
 def run(args) -> int:
     if args.points <= 0 or args.updates <= 0 or args.width < 16 or args.height < 16:
         raise GanavError("bench costmap: --points and --updates must be positive and the image at least 16x16")
+    if args.bump_radius is not None and not 0.0 <= args.bump_radius <= 5.0:
+        raise GanavError(f"bench costmap: --bump-radius {args.bump_radius} is outside 0..5 m")
     cores = _one_thread()
     try:
         return _measure(args)
@@ -94,7 +98,9 @@ def _measure(args) -> int:
 
     profile = load_robot(args.robot)
     poses, masks, scans, spec = _inputs(args, profile)
-    config = CostmapConfig(robot=args.robot, size=args.size, resolution=args.resolution, projection=args.projection)
+    bump = {} if args.bump_radius is None else {"bump_radius": args.bump_radius}
+    config = CostmapConfig(robot=args.robot, size=args.size, resolution=args.resolution, projection=args.projection,
+                           **bump)
     pinhole = CameraModel.from_spec(spec)
     costmap = Costmap(config, robot=profile, camera=pinhole)
     lens_camera = CameraModel(pinhole.width, pinhole.height, pinhole.fx, pinhole.fy, pinhole.cx, pinhole.cy, *LENS)
