@@ -103,3 +103,19 @@ def test_a_walkway_graded_a_few_cm_above_the_ground_keeps_its_route():
     check = full_knowledge_route(make_test_world(classes=classes, heights=heights), "jackal")
     assert check.exists and check.terrain_lethal == 0.0
     assert check.least_cost_selection > 0.95
+
+
+@pytest.mark.parametrize("seed", [3, 6, 1003])
+def test_every_off_road_world_has_a_way_through_for_both_robots(seed):
+    # Seeds 3 and 6 had none for a Jackal (3 none for a Husky either) before the passage existed.
+    from ganav_core.sim.scenarios import make_world
+
+    world = make_world("off_road", seed)
+    assert len(world.route) == 0  # the passage is not given away
+    for robot in ("jackal", "husky"):
+        check = full_knowledge_route(world, robot)
+        assert check.exists, (seed, robot)
+        assert check.length_m < 1.6 * check.straight_m
+    # The rock beds are still there: the world is no easier than before outside the passage.
+    rock_bed = np.mean(world.class_map == C["rock-bed"])
+    assert rock_bed > 0.1

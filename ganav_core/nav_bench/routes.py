@@ -1,7 +1,7 @@
 """Is a world passable for a robot by the stack's own rules, with the whole world known?
 
     check = full_knowledge_route(make_world("off_road", 3), "jackal")
-    check.exists, check.length_m            # False, nan: no way from start to goal at all
+    check.exists, check.length_m            # True, its length in metres (False, nan: no way at all)
 
 The costmap's terrain rules applied to the world's true height map (cell means at the costmap's
 resolution, the robot file's slope / step limits and the costmap's obstacle opening), the obstacles

@@ -143,9 +143,13 @@ def paint_patches(canvas: Canvas, recipe, protect: np.ndarray) -> None:
         canvas.classes[(field_ > threshold) & ~protect] = cls
 
 
-def add_bumps(canvas: Canvas, where: np.ndarray, amplitude: float, metres: float) -> None:
-    bumps = canvas.noise(metres, 3)
-    canvas.height += np.where(where, amplitude * np.abs(bumps), 0.0).astype(np.float32)
+def add_bumps(canvas: Canvas, where: np.ndarray, amplitude: float, metres: float,
+              weight: np.ndarray | None = None) -> None:
+    """Bumps up to `amplitude` metres on `where` cells, scaled by `weight` (0..1 per cell) if given."""
+    bumps = amplitude * np.abs(canvas.noise(metres, 3))
+    if weight is not None:
+        bumps = bumps * weight
+    canvas.height += np.where(where, bumps, 0.0).astype(np.float32)
 
 
 def scatter(canvas: Canvas, count: int, density: np.ndarray, min_spacing: float,

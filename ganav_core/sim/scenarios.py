@@ -3,7 +3,8 @@
 Each world is 60 m x 60 m at 5 cm cells. Walkway, trail and dirt road have a most-navigable
 route (concrete walkway, dirt trail, dirt road) that bows away from the straight line between
 start and goal; the straight shortcut crosses rougher ground and water that lures a
-colour-blind planner (water is flat and smooth to a LiDAR). Off-road has no smooth route.
+colour-blind planner (water is flat and smooth to a LiDAR). Off-road has no smooth route, only an
+unmarked passage of plain ground that a Jackal or a Husky can drive.
 The canonical layout is then turned by one of the 8 square symmetries. Same (scenario, seed),
 same world, bit for bit.
 """
@@ -178,14 +179,56 @@ def _off_road(canvas: Canvas, start, goal):
     paint_patches(canvas, [(C["dirt"], 0.2, 4.0), (C["rock-bed"], 0.2, 5.0), (C["mulch"], 0.08, 3.0),
                            (C["sand"], 0.08, 5.0), (C["gravel"], 0.05, 2.0)],
                   protect=np.zeros(canvas.classes.shape, bool))
+    passage = _passage(canvas, start, goal)
+    inside = passage.distance < PASSAGE_HALF_WIDTH
+    canvas.classes[inside & (canvas.classes == C["rock-bed"])] = C["dirt"]
     add_bumps(canvas, canvas.classes == C["rock-bed"], 0.18, 0.4)
-    add_bumps(canvas, canvas.classes != C["rock-bed"], 0.05, 0.6)
-    _shortcut_pond(canvas, start, goal, None, (3.5, 6.0), clearance=0.0)
+    add_bumps(canvas, canvas.classes != C["rock-bed"], 0.05, 0.6,
+              weight=smoothstep((passage.distance - PASSAGE_HALF_WIDTH + 0.5) / 1.0))
+    _shortcut_pond(canvas, start, goal, passage.distance, (3.5, 6.0), clearance=PASSAGE_CLEARANCE + 2.5)
     canvas.classes[_shore(canvas)] = C["dirt"]
     far = np.full(canvas.classes.shape, 100.0, np.float32)
     _forest(canvas, far, min_route=0.0, trees=55, bushes=70, rocks=60, logs=8,
             rock_density=(canvas.classes == C["rock-bed"]))
-    return np.zeros((0, 2))
+    _clear_passage(canvas, passage.distance, PASSAGE_CLEARANCE)
+    return np.zeros((0, 2))  # the passage is not marked: the robot has to find it
+
+
+# Off-road ground without a way through is no test site: a real trial starts where the robot can
+# reach the goal. Each off-road world keeps one wandering passage of plain ground (no rock bed,
+# whose bumps stop a Jackal, no water, no obstacle within PASSAGE_CLEARANCE of its centre line:
+# room for a Husky); it is left unmarked, so the planner has to find it.
+PASSAGE_HALF_WIDTH = 1.5
+PASSAGE_CLEARANCE = 1.8
+
+
+def _passage(canvas: Canvas, start, goal):
+    # Its own random stream (spawned, so the draws of the rest of the world are the ones they were
+    # before the passage existed): the same world, with a way through it.
+    rng = canvas.rng.spawn(1)[0]
+    points = curved_route(rng, start, goal, bulge=rng.choice([-1, 1]) * rng.uniform(3.0, 9.0),
+                          wiggle=2.5, spacing=canvas.resolution)
+    return rasterise_route(canvas, points, corridor=1.0)
+
+
+def _clear_passage(canvas: Canvas, distance: np.ndarray, clearance: float) -> None:
+    """Drop obstacles reaching within `clearance` of the passage's centre line (logs by their ends
+    and middle, everything else by its centre and radius)."""
+    n = distance.shape[0]
+
+    def gap(x, y) -> float:
+        i = min(max(int(y / canvas.resolution), 0), n - 1)
+        j = min(max(int(x / canvas.resolution), 0), n - 1)
+        return float(distance[i, j])
+
+    keep = []
+    for o in canvas.obstacles:
+        half = 0.5 * o.get("length", 0.0)
+        c, s = math.cos(o.get("yaw", 0.0)), math.sin(o.get("yaw", 0.0))
+        reach = min(gap(o["x"] + t * c, o["y"] + t * s) for t in np.linspace(-half, half, 5))
+        if reach > clearance + o["radius"]:
+            keep.append(o)
+    canvas.obstacles = keep
 
 
 _BUILDERS = {"walkway": _walkway, "trail": _trail, "dirt_road": _dirt_road, "off_road": _off_road}
