@@ -116,6 +116,10 @@ def test_every_off_road_world_has_a_way_through_for_both_robots(seed):
         check = full_knowledge_route(world, robot)
         assert check.exists, (seed, robot)
         assert check.length_m < 1.6 * check.straight_m
-    # The rock beds are still there: the world is no easier than before outside the passage.
-    rock_bed = np.mean(world.class_map == C["rock-bed"])
-    assert rock_bed > 0.1
+    # The rock beds are still there, and the pond still lies across the straight line (the lure for
+    # a colour-blind planner): the passage bows round it.
+    assert np.mean(world.class_map == C["rock-bed"]) > 0.1
+    t = np.linspace(0.0, 1.0, 600)
+    line = world.class_at(world.start.x + t * (world.goal.x - world.start.x),
+                          world.start.y + t * (world.goal.y - world.start.y))
+    assert np.mean(line == C["water"]) > 0.03

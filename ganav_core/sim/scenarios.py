@@ -185,7 +185,7 @@ def _off_road(canvas: Canvas, start, goal):
     add_bumps(canvas, canvas.classes == C["rock-bed"], 0.18, 0.4)
     add_bumps(canvas, canvas.classes != C["rock-bed"], 0.05, 0.6,
               weight=smoothstep((passage.distance - PASSAGE_HALF_WIDTH + 0.5) / 1.0))
-    _shortcut_pond(canvas, start, goal, passage.distance, (3.5, 6.0), clearance=PASSAGE_CLEARANCE + 2.5)
+    _shortcut_pond(canvas, start, goal, passage.distance, (3.5, 6.0), clearance=PASSAGE_CLEARANCE + 1.5)
     canvas.classes[_shore(canvas)] = C["dirt"]
     far = np.full(canvas.classes.shape, 100.0, np.float32)
     _forest(canvas, far, min_route=0.0, trees=55, bushes=70, rocks=60, logs=8,
@@ -206,7 +206,7 @@ def _passage(canvas: Canvas, start, goal):
     # Its own random stream (spawned, so the draws of the rest of the world are the ones they were
     # before the passage existed): the same world, with a way through it.
     rng = canvas.rng.spawn(1)[0]
-    points = curved_route(rng, start, goal, bulge=rng.choice([-1, 1]) * rng.uniform(3.0, 9.0),
+    points = curved_route(rng, start, goal, bulge=rng.choice([-1, 1]) * rng.uniform(9.0, 13.0),
                           wiggle=2.5, spacing=canvas.resolution)
     return rasterise_route(canvas, points, corridor=1.0)
 
