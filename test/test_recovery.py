@@ -10,6 +10,7 @@ import pytest
 
 from ganav_core.grid import CostGrid
 from ganav_core.planner import NavigatorState, load_planner_config
+from ganav_core.planner.states import PlanStatus
 from ganav_core.planner.navigator import Navigator
 from ganav_core.planner.recovery import ProgressChecker, RecoveryConfig
 from ganav_core.robots import load_robot
@@ -153,6 +154,61 @@ def test_a_robot_swinging_between_two_plans_trips_the_slow_progress_checker():
     # A robot that keeps moving on is never stopped, however winding its way.
     recovery = jackal_navigator().recovery
     assert not any(recovery.watch(False, (0.3 * k * 0.1, 0.5 * math.sin(k * 0.1), 0.0), k * 0.1) for k in range(900))
+
+
+def test_a_robot_swinging_wide_but_no_nearer_the_goal_trips_the_goal_progress_checker():
+    # Back and forth over 5 m across the way every 8 s, 20 m from the goal: both radius checkers are
+    # satisfied for ever (it keeps getting 2 m from its anchor); neither the straight-line nor the
+    # along-plan distance to the goal beats its best by 1 m, so the goal check fires after 40 s.
+    goal = (20.0, 0.0)
+
+    def first_recovery(route=True, **config):
+        recovery = jackal_navigator(**config).recovery
+        for k in range(1200):
+            t = k * 0.1
+            y = 5.0 * abs(((t / 8.0) % 2.0) - 1.0) - 2.5
+            straight = math.hypot(goal[0], goal[1] - y)
+            if recovery.watch(False, (0.0, y, 0.0), t, straight, straight + 1.5 if route else None):
+                return t
+        return None
+
+    assert first_recovery() == pytest.approx(40.0, abs=0.15)
+    assert first_recovery(route=False) == pytest.approx(40.0, abs=0.15)
+    assert first_recovery(goal_progress_time=600.0) is None
+    # Without the goal check, the same swing never stops: the radius checkers alone miss it.
+    recovery = jackal_navigator().recovery
+    assert not any(recovery.watch(False, (0.0, 5.0 * abs((((k * 0.1) / 8.0) % 2.0) - 1.0) - 2.5, 0.0), k * 0.1)
+                   for k in range(1200))
+
+
+def test_a_long_detour_along_the_plan_is_progress_though_the_goal_gets_further():
+    # Driving 60 s straight away from the goal at 0.5 m/s (the plan goes round a lake): the
+    # straight-line distance grows, the distance along the plan shrinks, so no recovery starts.
+    recovery = jackal_navigator().recovery
+    fired = [recovery.watch(False, (-0.05 * k, 0.0, math.pi), k * 0.1, 10.0 + 0.05 * k, 60.0 - 0.05 * k)
+             for k in range(600)]
+    assert not any(fired)
+    # The same drive with no plan to measure along: only the straight line counts, and it fires.
+    recovery = jackal_navigator().recovery
+    fired = [recovery.watch(False, (-0.05 * k, 0.0, math.pi), k * 0.1, 10.0 + 0.05 * k) for k in range(600)]
+    assert any(fired) and fired.index(True) * 0.1 == pytest.approx(40.0, abs=0.15)
+
+
+def test_route_distance_is_the_rest_of_the_plan_then_straight_to_the_goal():
+    # An L-shaped plan (0,0) -> (4,0) -> (4,3) ending at the window's edge, goal at (4,7); the robot
+    # at (1,0.2): 3 m to the corner (from the path point at x=1), 3 m up, 4 m on to the goal, plus
+    # the 0.2 m from the robot to the path.
+    nav = jackal_navigator()
+    grid = grid_with()
+    nav.set_costmap(grid, 0.0)
+    nav.set_odometry(1.0, 0.2, 0.0, 0.0, 0.0, 0.0)
+    nav.set_goal(4.0, 7.0, 0.0)
+    path = np.concatenate([np.stack([np.linspace(0, 4, 81), np.zeros(81)], 1),
+                           np.stack([np.full(60, 4.0), np.linspace(0.05, 3, 60)], 1)])
+    nav.plan = replace(nav.replan(0.0), path=path)
+    assert nav.route_distance() == pytest.approx(0.2 + 3.0 + 3.0 + 4.0, abs=1e-6)
+    nav.plan = replace(nav.plan, status=PlanStatus.NO_PATH)
+    assert nav.route_distance() is None
 
 
 def test_where_the_robot_stalled_is_kept_off_so_the_next_plan_takes_another_gap():

@@ -184,6 +184,18 @@ class Navigator:
             return None
         return math.hypot(self.goal[0] - self.pose[0], self.goal[1] - self.pose[1])
 
+    def route_distance(self) -> float | None:
+        """Metres to the goal along the plan: from the path point nearest the robot to the path's
+        end, then straight on to the goal (the plan may end at the window's edge); None without one."""
+        if self.goal is None or self.pose is None or self.plan is None or not self.plan.ok or len(self.plan.path) < 2:
+            return None
+        path = np.asarray(self.plan.path, dtype=float)
+        nearest = int(np.argmin(np.hypot(path[:, 0] - self.pose[0], path[:, 1] - self.pose[1])))
+        ahead = path[nearest:]
+        along = float(np.hypot(*np.diff(ahead, axis=0).T).sum()) if len(ahead) > 1 else 0.0
+        to_start = math.hypot(ahead[0, 0] - self.pose[0], ahead[0, 1] - self.pose[1])
+        return to_start + along + math.hypot(self.goal[0] - ahead[-1, 0], self.goal[1] - ahead[-1, 1])
+
     # -- timers ---------------------------------------------------------------------------------
     def replan(self, now: float) -> Plan | None:
         """A new plan from the robot to the goal, or None when it cannot plan now."""
@@ -222,7 +234,7 @@ class Navigator:
         cmd = self._drive(now)
         if cmd.state in TRYING:
             stalled = cmd.state in (NavigatorState.BLOCKED, NavigatorState.NO_PATH)
-            if self.recovery.watch(stalled, self.pose, now):
+            if self.recovery.watch(stalled, self.pose, now, self.goal_distance(), self.route_distance()):
                 self._remember_stall()
                 return self._recover(now)
             if self.recovery.exhausted:

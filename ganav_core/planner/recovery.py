@@ -43,6 +43,12 @@ class RecoveryConfig:
     # two plans keeps Nav2's checker happy for ever; it never gets this far.
     slow_progress_radius: float = field(default=2.0, metadata={"min": 0.01, "max": 100.0})  # m
     slow_progress_time: float = field(default=30.0, metadata={"min": 0.5, "max": 6000.0})  # s
+    # A third: the robot must get goal_progress_distance nearer the goal than its best so far within
+    # goal_progress_time, in a straight line or along the plan (so a long detour the plan takes is
+    # progress). A robot swinging over metres between two plans passes both checks above while it
+    # comes no nearer the goal either way.
+    goal_progress_distance: float = field(default=1.0, metadata={"min": 0.01, "max": 100.0})  # m
+    goal_progress_time: float = field(default=40.0, metadata={"min": 0.5, "max": 6000.0})  # s
     # When a recovery starts, the narrowest point of the path within avoid_lookahead m ahead (where the
     # robot did not get through) is kept off by the search, a disc of avoid_radius, for the rest of the
     # goal; the newest avoid_spots are kept. avoid_spots 0 turns it off.
@@ -96,6 +102,26 @@ class ProgressChecker:
         return now - self.anchor[2] < self.time
 
 
+class GoalProgressChecker:
+    """Progress is getting `distance` nearer the goal than the best so far within `time`."""
+
+    def __init__(self, distance: float, time: float) -> None:
+        self.distance, self.time = float(distance), float(time)
+        self.best: tuple[float, float] | None = None  # distance to the goal, t
+
+    def reset(self) -> None:
+        self.best = None
+
+    def check(self, goal_distance: float | None, now: float) -> bool:
+        """False once the robot has spent `time` without beating its best distance by `distance`."""
+        if goal_distance is None or not math.isfinite(goal_distance):
+            return True
+        if self.best is None or goal_distance <= self.best[0] - self.distance:
+            self.best = (float(goal_distance), now)
+            return True
+        return now - self.best[1] < self.time
+
+
 class Recovery:
     """Watches progress and runs the recovery behaviours; holds no ROS and no costmap of its own."""
 
@@ -107,6 +133,8 @@ class Recovery:
                                 else config.backup_distance)
         self.progress = ProgressChecker(config.progress_radius, config.progress_time)
         self.slow_progress = ProgressChecker(config.slow_progress_radius, config.slow_progress_time)
+        self.goal_progress = GoalProgressChecker(config.goal_progress_distance, config.goal_progress_time)
+        self.route_progress = GoalProgressChecker(config.goal_progress_distance, config.goal_progress_time)
         self.attempts = 0
         self.total = 0  # behaviours started since the goal was set
         self.exhausted = False
@@ -126,6 +154,8 @@ class Recovery:
         """A new goal: everything starts again."""
         self.progress.reset()
         self.slow_progress.reset()
+        self.goal_progress.reset()
+        self.route_progress.reset()
         self.attempts, self.total, self.exhausted, self.history, self._turn = 0, 0, False, [], 0
         self._stalled_since = self._episode_start = self._behaviour = self._start = None
 
@@ -133,18 +163,29 @@ class Recovery:
         """Inputs stale or missing: the robot is stopped on purpose, so that is not lack of progress."""
         self.progress.reset()
         self.slow_progress.reset()
+        self.goal_progress.reset()
+        self.route_progress.reset()
         self._stalled_since = None
 
-    def watch(self, stalled: bool, pose, now: float) -> bool:
-        """Called each control tick while driving (stalled: no path or every rollout blocked); True
-        when a recovery behaviour should start now."""
+    def watch(self, stalled: bool, pose, now: float, goal_distance: float | None = None,
+              route_distance: float | None = None) -> bool:
+        """Called each control tick while driving (stalled: no path or every rollout blocked;
+        goal_distance: metres to the goal in a straight line, route_distance: along the plan, None
+        for either to skip it); True when a recovery behaviour should start now."""
         if not self.config.enabled or self.exhausted or self.active:
             return False
         x, y = float(pose[0]), float(pose[1])
         if self._episode_start is not None and \
                 math.hypot(x - self._episode_start[0], y - self._episode_start[1]) >= self.config.reset_distance:
             self.attempts, self.history, self._episode_start, self._turn = 0, [], None, 0
-        progressing = self.progress.check(x, y, now) & self.slow_progress.check(x, y, now)
+        nearer = self.goal_progress.check(goal_distance, now)
+        nearer_along = self.route_progress.check(route_distance, now)
+        if goal_distance is None:  # nothing to measure against: that check says nothing
+            nearer = nearer_along if route_distance is not None else True
+        elif route_distance is None:
+            nearer_along = nearer
+        progressing = (self.progress.check(x, y, now) & self.slow_progress.check(x, y, now)
+                       & (nearer | nearer_along))
         self._stalled_since = (self._stalled_since if self._stalled_since is not None else now) if stalled else None
         long_stalled = self._stalled_since is not None and now - self._stalled_since >= self.config.stalled_time
         if progressing and not long_stalled:
@@ -171,6 +212,8 @@ class Recovery:
         self._behaviour = self._start = None
         self.progress.reset()
         self.slow_progress.reset()
+        self.goal_progress.reset()
+        self.route_progress.reset()
         self._stalled_since = None
 
     def step(self, pgrid: PlanningGrid | None, pose, now: float, toward: float = 0.0) -> RecoveryStep:
