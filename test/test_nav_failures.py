@@ -112,6 +112,19 @@ def test_timeout_and_stopped_short_causes():
         "stopped short: goal blocked",
         f"{head}; the goal cell is inflated, planner goal_reached (at the nearest free cell to the blocked goal)")
     assert classify(FailureFacts("stopped_short", **short)).key == "stopped short: goal free"
+    # Lethal in the elevation layer alone with no obstacle near: bare ground read as a step.
+    ground = dict(short, goal_blocked=True, goal_lethal=True, goal_lethal_layers="elevation", goal_step_m=0.0912,
+                  step_limit_m=0.08, goal_slope_deg=13.6, goal_obstacle_m=3.18)
+    assert classify(FailureFacts("stopped_short", **ground)) == Cause(
+        "stopped short: ground at the goal read as a step",
+        f"{head}; the goal cell is lethal in the elevation layer only (step 0.091 m, limit 0.08 m; slope 14 deg), "
+        "no obstacle within 3.2 m: bare ground reads as a step there, planner goal_reached (at the nearest free "
+        "cell to the blocked goal)")
+    # A rock at the goal, or the segmentation calling it forbidden, is a goal blocked as it should be.
+    assert classify(FailureFacts("stopped_short", **dict(ground, goal_obstacle_m=0.2))).key == \
+        "stopped short: goal blocked"
+    semantic = classify(FailureFacts("stopped_short", **dict(ground, goal_lethal_layers="semantic")))
+    assert semantic.key == "stopped short: goal blocked" and "the goal cell is lethal (semantic)" in semantic.text
     assert classify(FailureFacts("reached")) == Cause("", "")
 
 

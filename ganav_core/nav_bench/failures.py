@@ -62,6 +62,10 @@ class FailureFacts:
     goal_in_window: bool = False
     goal_lethal: bool = False
     goal_blocked: bool = False
+    goal_lethal_layers: str = ""  # the costmap layers lethal at the goal cell ("elevation", "semantic")
+    goal_step_m: float = math.nan  # the elevation layer's step and slope at the goal cell
+    goal_slope_deg: float = math.nan
+    goal_obstacle_m: float = math.nan  # true distance from the goal to the nearest obstacle's edge
     open_without_inflation: bool = False  # robot reaches the goal (or the window edge) through non-lethal cells
     inflation_radius_m: float = math.nan
     goal_tolerance_m: float = math.nan
@@ -189,7 +193,13 @@ def classify(f: FailureFacts) -> Cause:
                 f"{f.goal_tolerance_m:g} m)")
         if f.goal_blocked:
             how = "lethal" if f.goal_lethal else "inflated"
-            return Cause("stopped short: goal blocked", f"{head}; the goal cell is {how}, {_planner(f)}")
+            if f.goal_lethal and f.goal_lethal_layers == "elevation" and f.goal_obstacle_m > 1.0:
+                return Cause("stopped short: ground at the goal read as a step",
+                             f"{head}; the goal cell is lethal in the elevation layer only (step {f.goal_step_m:.3f} m, "
+                             f"limit {f.step_limit_m:g} m; slope {f.goal_slope_deg:.0f} deg), no obstacle within "
+                             f"{f.goal_obstacle_m:.1f} m: bare ground reads as a step there, {_planner(f)}")
+            layers = f" ({f.goal_lethal_layers})" if f.goal_lethal and f.goal_lethal_layers else ""
+            return Cause("stopped short: goal blocked", f"{head}; the goal cell is {how}{layers}, {_planner(f)}")
         return Cause("stopped short: goal free", f"{head}; the goal cell is free, {_planner(f)}")
     return Cause("", "")
 

@@ -368,6 +368,22 @@ class FailureWatch:
             ys.append(gy[near])
         return (np.concatenate(xs), np.concatenate(ys)) if xs else (np.zeros(0), np.zeros(0))
 
+    def goal_facts(self, costmap, goal) -> dict:
+        """Why the goal cell is lethal: which layers say so, the elevation terms there, and how far
+        the truth's nearest obstacle is."""
+        geometry = costmap.window.geometry
+        row, col = geometry.cell_of(np.asarray([goal.x]), np.asarray([goal.y]))
+        row, col = int(row[0]), int(col[0])
+        if not (0 <= row < geometry.rows and 0 <= col < geometry.cols):
+            return {}
+        layers = [name for name in ("elevation", "semantic") if costmap.layer(name)[row, col] >= self.search.lethal_cost]
+        terms = costmap.elevation_terms()
+        o = self.world.obstacles
+        edge = np.hypot(o.x - goal.x, o.y - goal.y) - o.radius - 0.5 * o.length
+        return {"goal_lethal_layers": ", ".join(layers), "goal_step_m": float(terms.step[row, col]),
+                "goal_slope_deg": math.degrees(float(terms.slope[row, col])),
+                "goal_obstacle_m": float(edge.min()) if edge.size else math.inf}
+
     def facts(self, outcome, session, nav, costmap, goal, xyz, events, profile, planner_config, limit_s,
               physics_rate) -> tuple[FailureFacts, FailureSnapshot]:
         """The facts of a failed trial (and its picture's snapshot), measured once at its end."""
@@ -421,6 +437,8 @@ class FailureWatch:
             gb, _ = in_grid("blocked", goal.x, goal.y)
             f.update(robot_lethal=bool(rl), robot_blocked=bool(rb), goal_in_window=bool(g_in), goal_lethal=bool(gl),
                      goal_blocked=bool(gb))
+            if gl:
+                f.update(self.goal_facts(costmap, goal))
             if outcome == TrialOutcome.NO_PATH:
                 f["open_without_inflation"] = _open_without_inflation(pgrid, (x, y), (goal.x, goal.y))
             if outcome in (TrialOutcome.STUCK, TrialOutcome.TIMEOUT, TrialOutcome.RECOVERY_FAILED):
