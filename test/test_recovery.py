@@ -10,9 +10,9 @@ import pytest
 
 from ganav_core.grid import CostGrid
 from ganav_core.planner import NavigatorState, load_planner_config
-from ganav_core.planner.states import PlanStatus
 from ganav_core.planner.navigator import Navigator
 from ganav_core.planner.recovery import ProgressChecker, RecoveryConfig
+from ganav_core.planner.states import PlanStatus
 from ganav_core.robots import load_robot
 
 JACKAL = load_robot("jackal")

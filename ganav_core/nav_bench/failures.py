@@ -195,9 +195,10 @@ def classify(f: FailureFacts) -> Cause:
             how = "lethal" if f.goal_lethal else "inflated"
             if f.goal_lethal and f.goal_lethal_layers == "elevation" and f.goal_obstacle_m > 1.0:
                 return Cause("stopped short: ground at the goal read as a step",
-                             f"{head}; the goal cell is lethal in the elevation layer only (step {f.goal_step_m:.3f} m, "
-                             f"limit {f.step_limit_m:g} m; slope {f.goal_slope_deg:.0f} deg), no obstacle within "
-                             f"{f.goal_obstacle_m:.1f} m: bare ground reads as a step there, {_planner(f)}")
+                             f"{head}; the goal cell is lethal in the elevation layer only "
+                             f"(step {f.goal_step_m:.3f} m, limit {f.step_limit_m:g} m; "
+                             f"slope {f.goal_slope_deg:.0f} deg), no obstacle within {f.goal_obstacle_m:.1f} m: "
+                             f"bare ground reads as a step there, {_planner(f)}")
             layers = f" ({f.goal_lethal_layers})" if f.goal_lethal and f.goal_lethal_layers else ""
             return Cause("stopped short: goal blocked", f"{head}; the goal cell is {how}{layers}, {_planner(f)}")
         return Cause("stopped short: goal free", f"{head}; the goal cell is free, {_planner(f)}")

@@ -376,7 +376,8 @@ class FailureWatch:
         row, col = int(row[0]), int(col[0])
         if not (0 <= row < geometry.rows and 0 <= col < geometry.cols):
             return {}
-        layers = [name for name in ("elevation", "semantic") if costmap.layer(name)[row, col] >= self.search.lethal_cost]
+        lethal = self.search.lethal_cost
+        layers = [name for name in ("elevation", "semantic") if costmap.layer(name)[row, col] >= lethal]
         terms = costmap.elevation_terms()
         o = self.world.obstacles
         edge = np.hypot(o.x - goal.x, o.y - goal.y) - o.radius - 0.5 * o.length
