@@ -178,14 +178,11 @@ class Recovery:
         if self._episode_start is not None and \
                 math.hypot(x - self._episode_start[0], y - self._episode_start[1]) >= self.config.reset_distance:
             self.attempts, self.history, self._episode_start, self._turn = 0, [], None, 0
-        nearer = self.goal_progress.check(goal_distance, now)
-        nearer_along = self.route_progress.check(route_distance, now)
-        if goal_distance is None:  # nothing to measure against: that check says nothing
-            nearer = nearer_along if route_distance is not None else True
-        elif route_distance is None:
-            nearer_along = nearer
+        # Nearer the goal either way counts; a distance that is not known takes no part.
+        nearer = [checker.check(distance, now) for checker, distance in
+                  ((self.goal_progress, goal_distance), (self.route_progress, route_distance)) if distance is not None]
         progressing = (self.progress.check(x, y, now) & self.slow_progress.check(x, y, now)
-                       & (nearer | nearer_along))
+                       & (any(nearer) or not nearer))
         self._stalled_since = (self._stalled_since if self._stalled_since is not None else now) if stalled else None
         long_stalled = self._stalled_since is not None and now - self._stalled_since >= self.config.stalled_time
         if progressing and not long_stalled:
