@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..geometry import path_length
 from ..grid import CostGrid
 from ..robots import RobotProfile
 from .config import PlannerConfig
@@ -192,7 +193,7 @@ class Navigator:
         path = np.asarray(self.plan.path, dtype=float)
         nearest = int(np.argmin(np.hypot(path[:, 0] - self.pose[0], path[:, 1] - self.pose[1])))
         ahead = path[nearest:]
-        along = float(np.hypot(*np.diff(ahead, axis=0).T).sum()) if len(ahead) > 1 else 0.0
+        along = path_length(ahead)
         to_start = math.hypot(ahead[0, 0] - self.pose[0], ahead[0, 1] - self.pose[1])
         return to_start + along + math.hypot(self.goal[0] - ahead[-1, 0], self.goal[1] - ahead[-1, 1])
 

@@ -152,20 +152,18 @@ class Recovery:
 
     def reset(self) -> None:
         """A new goal: everything starts again."""
-        self.progress.reset()
-        self.slow_progress.reset()
-        self.goal_progress.reset()
-        self.route_progress.reset()
+        self._reset_checkers()
         self.attempts, self.total, self.exhausted, self.history, self._turn = 0, 0, False, [], 0
         self._stalled_since = self._episode_start = self._behaviour = self._start = None
 
     def pause(self) -> None:
         """Inputs stale or missing: the robot is stopped on purpose, so that is not lack of progress."""
-        self.progress.reset()
-        self.slow_progress.reset()
-        self.goal_progress.reset()
-        self.route_progress.reset()
+        self._reset_checkers()
         self._stalled_since = None
+
+    def _reset_checkers(self) -> None:
+        for checker in (self.progress, self.slow_progress, self.goal_progress, self.route_progress):
+            checker.reset()
 
     def watch(self, stalled: bool, pose, now: float, goal_distance: float | None = None,
               route_distance: float | None = None) -> bool:
@@ -207,10 +205,7 @@ class Recovery:
     def _finish(self, what: str) -> None:
         self.history.append(what)
         self._behaviour = self._start = None
-        self.progress.reset()
-        self.slow_progress.reset()
-        self.goal_progress.reset()
-        self.route_progress.reset()
+        self._reset_checkers()
         self._stalled_since = None
 
     def step(self, pgrid: PlanningGrid | None, pose, now: float, toward: float = 0.0) -> RecoveryStep:
