@@ -1,5 +1,6 @@
 """LiDAR elevation cost against scenes with known geometry, scanned by an analytic ray caster
 (flat ground, a ramp, axis-aligned boxes) written here, independent of the simulator."""
+import dataclasses
 import math
 
 import numpy as np
@@ -298,12 +299,13 @@ def test_a_cloud_in_another_frame_gives_the_same_layer_with_that_frame_in_base_l
         assert err.value.kind == "sensor_pose"
 
 
-def _terms_of(heights: np.ndarray, obstacle_radius: int = 9, bump_radius: int = 4):
-    """terrain_terms of a grid of exact heights (one point per cell, every cell known), 0.1 m cells."""
+def _terms_of(heights: np.ndarray, obstacle_radius: int = 9, bump_radius: int = 4, terrain: TerrainCosts | None = None):
+    """terrain_terms of a grid of exact heights (one point per cell, every cell known), 0.1 m cells;
+    the Jackal's terrain costs unless `terrain` is given."""
     from ganav_core.costmap.elevation import terrain_terms
 
     ones = np.ones_like(heights)
-    terrain = load_robot_section("jackal", TerrainCosts, "costmap")
+    terrain = terrain or load_robot_section("jackal", TerrainCosts, "costmap")
     return terrain_terms(ones, heights, np.zeros_like(heights), heights, heights, np.ones(heights.shape, bool),
                          0.1, terrain, 1, obstacle_radius, bump_radius=bump_radius)
 
@@ -331,3 +333,33 @@ def test_what_stands_above_the_ground_is_lethal_at_the_step_limit_and_free_below
         # The curb itself is still a step a wheel meets (read low: the ground plane there tilts).
         edges = _terms_of(strip).step[[41, 42, 57, 58], 10:90]
         assert 0.02 < edges.max() < height + 0.01
+
+
+def test_a_rock_a_wheel_climbs_but_the_chassis_cannot_clear_is_lethal():
+    # A 0.6 m square rock 0.072 m tall on flat ground: below the Jackal's 0.08 m step limit (its
+    # wheel meets no lethal step at the edge), above its 0.065 m ground clearance, so a Jackal
+    # straddling it would strand on it. Lethal with the robot file's obstacle height limit; with
+    # the limit left at the step limit it only costs its height.
+    jackal = load_robot_section("jackal", TerrainCosts, "costmap")
+    assert jackal.obstacle_critical_m == JACKAL.limits.ground_clearance < 0.072 < jackal.step_critical_m
+    rock = np.zeros((60, 60), np.float32)
+    rock[27:33, 27:33] = 0.072
+    terms = _terms_of(rock, terrain=jackal)
+    assert (terms.cost[27:33, 27:33] == 100).all()
+    assert not (terms.cost[:26] == 100).any() and not (terms.cost[34:] == 100).any()
+    assert terms.step[27:33, 27:33].max() < jackal.step_critical_m  # lethal by height, not by step
+    at_step = dataclasses.replace(jackal, obstacle_height_critical_m=None)
+    assert not (_terms_of(rock, terrain=at_step).cost == 100).any()
+
+
+@pytest.mark.parametrize("robot", ["jackal", "jackal_j100", "husky"])
+def test_every_robot_file_limits_narrow_obstacles_to_its_ground_clearance(robot):
+    terrain = load_robot_section(robot, TerrainCosts, "costmap")
+    assert terrain.obstacle_critical_m == load_robot(robot).limits.ground_clearance <= terrain.step_critical_m
+
+
+def test_an_obstacle_limit_above_the_step_limit_is_refused():
+    from ganav_core.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="obstacle_height_critical_m: 0.2 is above step_critical_m"):
+        TerrainCosts(step_critical_m=0.15, obstacle_height_critical_m=0.2)

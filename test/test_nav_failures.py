@@ -7,8 +7,8 @@ from ganav_core.nav_bench.report import format_failure_causes_markdown, write_fa
 from ganav_core.nav_bench.runner import BenchmarkRun
 
 ROCK = dict(obstacle="rock 12", obstacle_height_m=0.07, ground_clearance_m=0.065, step_limit_m=0.08,
-            decay_time_s=10.0)
-ROCK_TEXT = "rock 12 (0.07 m high; ground clearance 0.065 m, step limit 0.08 m)"
+            obstacle_limit_m=0.065, decay_time_s=10.0)
+ROCK_TEXT = "rock 12 (0.07 m high; ground clearance 0.065 m, lethal from 0.065 m)"
 
 
 def test_collision_causes():
@@ -114,10 +114,11 @@ def test_timeout_and_stopped_short_causes():
     assert classify(FailureFacts("stopped_short", **short)).key == "stopped short: goal free"
     # Lethal in the elevation layer alone with no obstacle near: bare ground read as a step.
     ground = dict(short, goal_blocked=True, goal_lethal=True, goal_lethal_layers="elevation", goal_step_m=0.0912,
-                  step_limit_m=0.08, goal_slope_deg=13.6, goal_obstacle_m=3.18)
+                  step_limit_m=0.08, obstacle_limit_m=0.065, goal_slope_deg=13.6, goal_obstacle_m=3.18)
     assert classify(FailureFacts("stopped_short", **ground)) == Cause(
         "stopped short: ground at the goal read as a step",
-        f"{head}; the goal cell is lethal in the elevation layer only (step 0.091 m, limit 0.08 m; slope 14 deg), "
+        f"{head}; the goal cell is lethal in the elevation layer only (step 0.091 m, limits 0.065 m above the ground, "
+        "0.08 m between cells; slope 14 deg), "
         "no obstacle within 3.2 m: bare ground reads as a step there, planner goal_reached (at the nearest free "
         "cell to the blocked goal)")
     # A rock at the goal, or the segmentation calling it forbidden, is a goal blocked as it should be.

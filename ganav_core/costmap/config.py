@@ -28,6 +28,10 @@ class TerrainCosts:
     group_costs: dict[str, int] = field(default_factory=lambda: dict(DEFAULT_GROUP_COSTS))
     slope_critical_rad: float = field(default=1.0, metadata={"min": 0.05, "max": 1.5})
     step_critical_m: float = field(default=0.12, metadata={"min": 0.01, "max": 2.0})
+    # Obstacles narrower than the obstacle square (rocks, logs) are lethal from this height above the
+    # ground under them: the chassis' ground clearance, since the robot cannot straddle what is taller
+    # than that. None: step_critical_m. At most step_critical_m.
+    obstacle_height_critical_m: float | None = field(default=None, metadata={"min": 0.01, "max": 2.0})
     roughness_critical_m: float = field(default=0.05, metadata={"min": 0.001, "max": 1.0})
     slope_weight: float = field(default=0.4, metadata={"min": 0.0})
     step_weight: float = field(default=0.4, metadata={"min": 0.0})
@@ -41,8 +45,18 @@ class TerrainCosts:
         for name, cost in self.group_costs.items():
             if not (cost == UNKNOWN or 0 <= cost <= LETHAL):
                 raise ConfigError(f"group_costs.{name}: {cost} is not a cost; use 0..100 (100 lethal) or -1 (unknown)")
+        if self.obstacle_height_critical_m is not None and self.obstacle_height_critical_m > self.step_critical_m:
+            raise ConfigError(f"obstacle_height_critical_m: {self.obstacle_height_critical_m} is above step_critical_m "
+                              f"({self.step_critical_m}); use at most step_critical_m (a wheel meets what the chassis clears)")
         if self.slope_weight + self.step_weight + self.roughness_weight <= 0:
             raise ConfigError("slope_weight, step_weight and roughness_weight must not all be 0")
+
+    @property
+    def obstacle_critical_m(self) -> float:
+        """Height above the ground from which a narrow obstacle is lethal."""
+        if self.obstacle_height_critical_m is None:
+            return self.step_critical_m
+        return self.obstacle_height_critical_m
 
     @property
     def weights(self) -> tuple[float, float, float]:

@@ -12,7 +12,8 @@ steps (rims, ledges, cliffs); (b) the top-hat: its mean over the morphological o
 means with an `obstacle_radius` square (planes and valleys pass an opening unchanged, anything
 narrower than the square is removed, so a box is a step over its whole footprint, its top
 included), taken of the heights less their trend plane so that heights rising into cells without
-data do not sink the opening there; it counts once it reaches the step limit, and below that only
+data do not sink the opening there; it is lethal once it reaches the obstacle height limit (the
+chassis' ground clearance, at most the step limit: what the robot cannot straddle); below that only
 as far as the top-hat of a `bump_radius` square reaches (a bump is felt, a graded walkway a few cm
 above the slope it crosses is not); (c) the height range of its own points less the LiDAR noise (a
 face inside the cell).
@@ -245,8 +246,8 @@ def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius
     spread = np.where(known, zmax - zmin, 0.0)
     wheel, rise = _step_heights(m, spread, ground if obstacle_radius > 0 else None, known, ga, gb, resolution,
                                 height_noise)
-    # What stands above the opened ground (a rock's gentle flank) is lethal once it reaches the step
-    # limit. Below it, only what also stands above the bump square's opened ground counts: a bump
+    # What stands above the opened ground (a rock's gentle flank) is lethal once it reaches the obstacle
+    # height limit. Below it, only what also stands above the bump square's opened ground counts: a bump
     # (a root, a stone) is felt by a wheel, a graded walkway a few cm above the hillside it crosses
     # is not (it is wider than the bump square), so it costs what its curbs cost.
     if 0 < bump_radius < obstacle_radius:
@@ -254,8 +255,10 @@ def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius
         below = np.maximum(wheel, np.minimum(rise, bump))
     else:
         below = np.maximum(wheel, rise)
-    step = np.where(rise >= costs.step_critical_m, np.maximum(wheel, rise), below)
-    cost = terrain_cost(slope, step, roughness, known, costs)
+    # What the chassis cannot clear is lethal even below the step a wheel climbs.
+    tall = rise >= costs.obstacle_critical_m
+    step = np.where(tall, np.maximum(wheel, rise), below)
+    cost = terrain_cost(slope, step, roughness, known, costs, lethal=tall)
     return TerrainTerms(slope.astype(np.float32), step, roughness.astype(np.float32), cost)
 
 
@@ -323,12 +326,14 @@ def _step_heights(mean, spread, ground, known, a, b, resolution, noise) -> tuple
             np.where(known, np.clip(rise, 0.0, None), 0.0).astype(np.float32))
 
 
-def terrain_cost(slope, step, roughness, known, costs: TerrainCosts) -> np.ndarray:
-    """int8 cost: weighted (value / critical, clipped at 1) x 99; lethal at a critical slope or step."""
+def terrain_cost(slope, step, roughness, known, costs: TerrainCosts, lethal: np.ndarray | None = None) -> np.ndarray:
+    """int8 cost: weighted (value / critical, clipped at 1) x 99; lethal at a critical slope or step,
+    and where `lethal` is set (an obstacle taller than the ground clearance)."""
     w_slope, w_step, w_rough = costs.weights
     s = np.minimum(slope / costs.slope_critical_rad, 1.0)
     st = np.minimum(step / costs.step_critical_m, 1.0)
     r = np.minimum(roughness / costs.roughness_critical_m, 1.0)
     value = np.rint((LETHAL - 1) * (w_slope * s + w_step * st + w_rough * r))
-    cost = np.where((s >= 1.0) | (st >= 1.0), LETHAL, value)
+    over = (s >= 1.0) | (st >= 1.0)
+    cost = np.where(over if lethal is None else over | lethal, LETHAL, value)
     return np.where(known, cost, UNKNOWN).astype(np.int8)

@@ -47,6 +47,7 @@ class FailureFacts:
     obstacle_height_m: float = math.nan
     ground_clearance_m: float = math.nan
     step_limit_m: float = math.nan  # the costmap's step_critical_m: steps this high are lethal
+    obstacle_limit_m: float = math.nan  # its obstacle height limit: narrow obstacles this tall are lethal
     obstacle_ever_lethal: bool = False  # some cell of the part of its footprint that was hit lethal in some costmap
     obstacle_lethal_at_end: bool = False  # ... in the last costmap the planner got
     obstacle_in_window: bool = False  # its footprint inside that costmap's window
@@ -85,7 +86,12 @@ class FailureFacts:
 
 def _obstacle(f: FailureFacts) -> str:
     return (f"{f.obstacle or 'an obstacle'} ({f.obstacle_height_m:.2f} m high; ground clearance "
-            f"{f.ground_clearance_m:.3f} m, step limit {f.step_limit_m:.2f} m)")
+            f"{f.ground_clearance_m:.3f} m, lethal from {_obstacle_limit(f):.3f} m)")
+
+
+def _obstacle_limit(f: FailureFacts) -> float:
+    """The obstacle height limit (results written before it existed: the step limit)."""
+    return f.step_limit_m if math.isnan(f.obstacle_limit_m) else f.obstacle_limit_m
 
 
 def _dominant(f: FailureFacts) -> str:
@@ -196,7 +202,8 @@ def classify(f: FailureFacts) -> Cause:
             if f.goal_lethal and f.goal_lethal_layers == "elevation" and f.goal_obstacle_m > 1.0:
                 return Cause("stopped short: ground at the goal read as a step",
                              f"{head}; the goal cell is lethal in the elevation layer only "
-                             f"(step {f.goal_step_m:.3f} m, limit {f.step_limit_m:g} m; "
+                             f"(step {f.goal_step_m:.3f} m, limits {_obstacle_limit(f):g} m above the ground, "
+                             f"{f.step_limit_m:g} m between cells; "
                              f"slope {f.goal_slope_deg:.0f} deg), no obstacle within {f.goal_obstacle_m:.1f} m: "
                              f"bare ground reads as a step there, {_planner(f)}")
             layers = f" ({f.goal_lethal_layers})" if f.goal_lethal and f.goal_lethal_layers else ""

@@ -399,6 +399,7 @@ class FailureWatch:
              "goal_tolerance_m": planner_config.controller.goal_tolerance, "no_path_limit_s": self.config.no_path_limit,
              "time_limit_s": limit_s, "decay_time_s": costmap.config.decay_time,
              "ground_clearance_m": profile.limits.ground_clearance, "step_limit_m": costmap.terrain.step_critical_m,
+             "obstacle_limit_m": costmap.terrain.obstacle_critical_m,
              "recoveries": ", ".join(nav.recovery.history)}
 
         def in_grid(layer: str, px, py) -> tuple[np.ndarray, np.ndarray]:
