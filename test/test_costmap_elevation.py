@@ -361,5 +361,5 @@ def test_every_robot_file_limits_narrow_obstacles_to_its_ground_clearance(robot)
 def test_an_obstacle_limit_above_the_step_limit_is_refused():
     from ganav_core.errors import ConfigError
 
-    with pytest.raises(ConfigError, match="obstacle_height_critical_m: 0.2 is above step_critical_m"):
+    with pytest.raises(ConfigError, match=r"obstacle_height_critical_m: 0\.2 is above step_critical_m"):
         TerrainCosts(step_critical_m=0.15, obstacle_height_critical_m=0.2)

@@ -45,9 +45,10 @@ class TerrainCosts:
         for name, cost in self.group_costs.items():
             if not (cost == UNKNOWN or 0 <= cost <= LETHAL):
                 raise ConfigError(f"group_costs.{name}: {cost} is not a cost; use 0..100 (100 lethal) or -1 (unknown)")
-        if self.obstacle_height_critical_m is not None and self.obstacle_height_critical_m > self.step_critical_m:
-            raise ConfigError(f"obstacle_height_critical_m: {self.obstacle_height_critical_m} is above step_critical_m "
-                              f"({self.step_critical_m}); use at most step_critical_m (a wheel meets what the chassis clears)")
+        limit = self.obstacle_height_critical_m
+        if limit is not None and limit > self.step_critical_m:
+            raise ConfigError(f"obstacle_height_critical_m: {limit} is above step_critical_m ({self.step_critical_m}); "
+                              "use at most step_critical_m (a wheel meets what the chassis clears)")
         if self.slope_weight + self.step_weight + self.roughness_weight <= 0:
             raise ConfigError("slope_weight, step_weight and roughness_weight must not all be 0")
 
