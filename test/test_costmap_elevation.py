@@ -363,3 +363,26 @@ def test_an_obstacle_limit_above_the_step_limit_is_refused():
 
     with pytest.raises(ConfigError, match=r"obstacle_height_critical_m: 0\.2 is above step_critical_m"):
         TerrainCosts(step_critical_m=0.15, obstacle_height_critical_m=0.2)
+
+
+
+def test_bare_ground_beside_tall_obstacles_is_not_read_as_standing_above_the_ground():
+    # A hollow (0.1 m/m^2 of curvature, rising 2.5 m over 5 m) with a 2 m x 0.4 m rock 2 m tall
+    # 2.5 m from its centre, nothing else: every other cell is bare ground. Fitted with the rock in
+    # its window, the trend plane is lifted and tilted towards it, the ground near the rock sinks
+    # below the plane, and ground a little further off reads as standing 0.13 m above it (lethal
+    # for a Jackal). Fitted without the cells far above the first plane, it does not.
+    cy, cx = np.mgrid[0:100, 0:100] * 0.1
+    hollow = (0.1 * ((cx - 5.0) ** 2 + (cy - 5.0) ** 2)).astype(np.float32)
+    heights = hollow.copy()
+    heights[75:79, 40:60] += 2.0
+    terms = _terms_of(heights)
+    rock = np.zeros(heights.shape, bool)
+    rock[75:79, 40:60] = True
+    near = np.hypot(cx - np.clip(cx, 4.0, 5.95), cy - np.clip(cy, 7.5, 7.85))  # metres to the rock
+    assert (terms.cost[rock] == 100).all()
+    # Past the cells whose own neighbour step is the rock's face, and short of the hollow's rim,
+    # which is steeper than a Jackal may climb.
+    ground = ~rock & (near > 0.25) & (near < 3.0)
+    assert terms.step[ground].max() < 0.03
+    assert not (terms.cost[ground] == 100).any()

@@ -39,6 +39,10 @@ PLANE_RIDGE = 0.01
 # A window whose points spread less than this across their narrowest direction (variance, in
 # resolution squared) lies on a line; the plane then comes from the next wider window.
 DEGENERATE_SPREAD = 0.1
+# Cells this far above the first trend plane (m) are obstacles, not ground, for the second fit:
+# above what a hillside's curvature puts there over the trend window (0.23 m on a hill 5 m in
+# radius), below a tree's or a tall rock's returns.
+TREND_OUTLIER = 0.3
 NEIGHBOUR_OFFSETS = [(dr, dc) for dr in (-1, 0, 1) for dc in (-1, 0, 1) if dr or dc]
 
 
@@ -279,9 +283,14 @@ def _ground(m: np.ndarray, known: np.ndarray, resolution: float, radius: int) ->
     heights less their trend (the plane of a window twice as wide, fitted at each cell), plus the
     trend. An opening alone sinks where heights rise into cells without data (the top edge of a
     slope at the window's edge or in a LiDAR shadow: only the lower side is in the square), which
-    reads as a step there; a trend plane follows the slope to the edge, so its residual does not."""
+    reads as a step there; a trend plane follows the slope to the edge, so its residual does not.
+    The plane is fitted twice, the second time without the cells standing more than TREND_OUTLIER
+    above the first: trees and tall rocks in the window would lift and tilt it, sink the residual of
+    the ground round them below that of a cell a little further off, and make the bare ground there
+    read as standing above the ground."""
     trend = _Neighbourhoods(known, resolution, 2 * radius).level(m)
-    trend = np.where(known, trend, 0.0).astype(np.float32)
+    refit = _Neighbourhoods(known & (m - trend < TREND_OUTLIER), resolution, 2 * radius).level(m)
+    trend = np.where(known, np.where(np.isfinite(refit), refit, trend), 0.0).astype(np.float32)
     return np.where(known, trend + _opening(m - trend, known, radius), 0.0).astype(np.float32)
 
 
