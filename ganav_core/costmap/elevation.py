@@ -187,11 +187,16 @@ class _Neighbourhoods:
         cxx = _box(wx * x, radius) * self.inv - self.mx * self.mx
         cyy = _box(wy * y, radius) * self.inv - self.my * self.my
         self.cxy = _box(wx * y, radius) * self.inv - self.mx * self.my
-        # The spread across a window's narrowest direction: ~0 when its cells lie on a line.
-        self.narrowest = 0.5 * (cxx + cyy) - np.sqrt(np.maximum(0.25 * (cxx - cyy) ** 2 + self.cxy ** 2, 0.0))
+        self._raw = cxx, cyy
         self.ridge = np.float32(PLANE_RIDGE * resolution ** 2)
         self.cxx, self.cyy = cxx + self.ridge, cyy + self.ridge
         self.inv_det = 1.0 / (self.cxx * self.cyy - self.cxy * self.cxy)
+
+    @property
+    def narrowest(self) -> np.ndarray:
+        """The spread across each window's narrowest direction: ~0 when its cells lie on a line."""
+        cxx, cyy = self._raw
+        return 0.5 * (cxx + cyy) - np.sqrt(np.maximum(0.25 * (cxx - cyy) ** 2 + self.cxy ** 2, 0.0))
 
     def fit(self, z: np.ndarray, spread: np.ndarray | None = None):
         """(dz/dx, dz/dy, residual variance or None) of the least-squares plane per window; `spread`
@@ -244,7 +249,11 @@ def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius
     roughness = np.sqrt(np.clip(np.where(known, residual, 0.0), 0.0, None)) / np.sqrt(1.0 + gradient * gradient)
     # The ground under obstacles: the opening removes what is narrower than the obstacle square and
     # keeps planes, so its plane is the ground's slope, not tilted by a box edge in the window.
-    ground = _ground(m, known, resolution, obstacle_radius) if obstacle_radius > 0 else m
+    if obstacle_radius > 0:
+        ground_cells, first = _ground_cells(m, known, resolution, obstacle_radius)
+        ground = _ground(m, known, resolution, obstacle_radius, ground_cells, first)
+    else:
+        ground = m
     ga, gb, _ = wide.fit(ground)
     ga, gb = _gentlest_neighbour(np.where(known, ga, 0.0), np.where(known, gb, 0.0), known)
     spread = np.where(known, zmax - zmin, 0.0)
@@ -255,7 +264,8 @@ def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius
     # (a root, a stone) is felt by a wheel, a graded walkway a few cm above the hillside it crosses
     # is not (it is wider than the bump square), so it costs what its curbs cost.
     if 0 < bump_radius < obstacle_radius:
-        bump = np.where(known, m - _ground(m, known, resolution, bump_radius), 0.0).astype(np.float32)
+        bump = np.where(known, m - _ground(m, known, resolution, bump_radius, ground_cells, first),
+                        0.0).astype(np.float32)
         below = np.maximum(wheel, np.minimum(rise, bump))
     else:
         below = np.maximum(wheel, rise)
@@ -278,20 +288,28 @@ def _gentlest_neighbour(a: np.ndarray, b: np.ndarray, known: np.ndarray):
     return a * scale, b * scale
 
 
-def _ground(m: np.ndarray, known: np.ndarray, resolution: float, radius: int) -> np.ndarray:
+def _ground(m: np.ndarray, known: np.ndarray, resolution: float, radius: int, ground_cells: np.ndarray,
+            fallback: np.ndarray) -> np.ndarray:
     """The ground under obstacles narrower than the (2 radius + 1) square: the opening of the
     heights less their trend (the plane of a window twice as wide, fitted at each cell), plus the
     trend. An opening alone sinks where heights rise into cells without data (the top edge of a
     slope at the window's edge or in a LiDAR shadow: only the lower side is in the square), which
     reads as a step there; a trend plane follows the slope to the edge, so its residual does not.
-    The plane is fitted twice, the second time without the cells standing more than TREND_OUTLIER
-    above the first: trees and tall rocks in the window would lift and tilt it, sink the residual of
-    the ground round them below that of a cell a little further off, and make the bare ground there
-    read as standing above the ground."""
-    trend = _Neighbourhoods(known, resolution, 2 * radius).level(m)
-    refit = _Neighbourhoods(known & (m - trend < TREND_OUTLIER), resolution, 2 * radius).level(m)
-    trend = np.where(known, np.where(np.isfinite(refit), refit, trend), 0.0).astype(np.float32)
+    The plane is fitted to `ground_cells` only (see `_ground_cells`); windows without any take
+    `fallback`."""
+    trend = _Neighbourhoods(ground_cells, resolution, 2 * radius).level(m)
+    trend = np.where(known, np.where(np.isfinite(trend), trend, fallback), 0.0).astype(np.float32)
     return np.where(known, trend + _opening(m - trend, known, radius), 0.0).astype(np.float32)
+
+
+def _ground_cells(m: np.ndarray, known: np.ndarray, resolution: float, radius: int):
+    """(cells to fit trend planes to, the first plane): the known cells less those standing more
+    than TREND_OUTLIER above the plane of the (4 radius + 1) window fitted to all of them. Trees
+    and tall rocks in a window would lift and tilt its plane, sink the residual of the ground round
+    them below that of a cell a little further off, and make the bare ground there read as
+    standing above the ground."""
+    first = _Neighbourhoods(known, resolution, 2 * radius).level(m)
+    return known & (m - first < TREND_OUTLIER), first
 
 
 def _opening(heights: np.ndarray, known: np.ndarray, radius: int) -> np.ndarray:
