@@ -27,6 +27,16 @@ def test_collision_causes():
     assert classify(known) == Cause("collision: obstacle in the costmap at the time",
                                     f"collision with {ROCK_TEXT}: lethal in the costmap at the time; the controller "
                                     "drove into a known lethal cell")
+    hit_in_lethal = FailureFacts("collision", **seen, obstacle_in_window=True, obstacle_lethal_at_end=True,
+                                 contact_cells=6, contact_lethal_cells=2, contact_lethal_gap_m=0.0)
+    assert classify(hit_in_lethal).key == "collision: obstacle in the costmap at the time"
+    # Mapped, but its part under the footprint was not lethal: the map fell short of the obstacle.
+    short = FailureFacts("collision", **seen, obstacle_in_window=True, obstacle_lethal_at_end=True,
+                         contact_cells=5, contact_lethal_cells=0, contact_lethal_gap_m=0.283)
+    assert classify(short) == Cause(
+        "collision: obstacle mapped short of where it was hit",
+        f"collision with {ROCK_TEXT}: lethal in the costmap at the time, but none of its 5 cells under the "
+        "footprint (the nearest lethal cell 0.28 m from them): the costmap did not reach as far as the obstacle")
 
 
 def test_water_causes():

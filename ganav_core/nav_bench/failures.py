@@ -52,6 +52,9 @@ class FailureFacts:
     obstacle_lethal_at_end: bool = False  # ... in the last costmap the planner got
     obstacle_in_window: bool = False  # its footprint inside that costmap's window
     obstacle_age_s: float = math.nan  # seconds since the LiDAR last saw its cells (inf: never)
+    contact_cells: int = -1  # its cells under the footprint at the collision (-1: not measured)
+    contact_lethal_cells: int = 0  # ... lethal in the last costmap the planner got
+    contact_lethal_gap_m: float = math.nan  # from those cells to the nearest lethal cell
     decay_time_s: float = math.nan
     # water
     wet_points: int = 0  # footprint sample points (of 9) on water
@@ -143,6 +146,11 @@ def classify(f: FailureFacts) -> Cause:
                 why = f"re-observed as passable (LiDAR saw it {f.obstacle_age_s:.1f} s before)"
             return Cause("collision: obstacle seen but forgotten",
                          f"collision with {what}: lethal in an earlier costmap, not at the collision ({why})")
+        if f.contact_cells > 0 and f.contact_lethal_cells == 0:
+            return Cause("collision: obstacle mapped short of where it was hit",
+                         f"collision with {what}: lethal in the costmap at the time, but none of its "
+                         f"{f.contact_cells} cells under the footprint (the nearest lethal cell "
+                         f"{f.contact_lethal_gap_m:.2f} m from them): the costmap did not reach as far as the obstacle")
         return Cause("collision: obstacle in the costmap at the time",
                      f"collision with {what}: lethal in the costmap at the time; the controller drove into a "
                      "known lethal cell")

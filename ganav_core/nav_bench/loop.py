@@ -420,6 +420,18 @@ class FailureWatch:
             row, col = geometry.cell_of(ox, oy)
             live = (row >= 0) & (row < geometry.rows) & (col >= 0) & (col < geometry.cols)
             age = costmap.age("elevation")[row[live], col[live]]
+            # The part of the obstacle under the footprint at the collision (half a cell of margin).
+            c, s = math.cos(yaw), math.sin(yaw)
+            along, across = c * (ox - x) + s * (oy - y), -s * (ox - x) + c * (oy - y)
+            under = ((np.abs(along) <= profile.footprint_half_x + 0.5 * self.res)
+                     & (np.abs(across) <= profile.footprint_half_y + 0.5 * self.res))
+            contact_lethal, contact_inside = in_grid("lethal", ox[under], oy[under])
+            gap = math.nan
+            if pgrid is not None and contact_inside.any():
+                row, col, _ = pgrid.lookup(ox[under][contact_inside], oy[under][contact_inside])
+                gap = float(pgrid.clearance[row, col].min())
+            f.update(contact_cells=int(under.sum()), contact_lethal_cells=int(contact_lethal.sum()),
+                     contact_lethal_gap_m=gap)
             f.update(obstacle=hit.detail, obstacle_height_m=float(self.world.obstacles.height[obstacle]),
                      obstacle_ever_lethal=bool(self.ever_at(ox, oy).any()),
                      obstacle_lethal_at_end=bool(lethal_now.any()),
