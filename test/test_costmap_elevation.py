@@ -338,9 +338,10 @@ def test_what_stands_above_the_ground_is_lethal_at_the_step_limit_and_free_below
 def test_a_rock_a_wheel_climbs_but_the_chassis_cannot_clear_is_lethal():
     # A 0.6 m square rock 0.072 m tall on flat ground: below the Jackal's 0.08 m step limit (its
     # wheel meets no lethal step at the edge), above its 0.065 m ground clearance, so a Jackal
-    # straddling it would strand on it. Lethal with the robot file's obstacle height limit; with
-    # the limit left at the step limit it only costs its height.
-    jackal = load_robot_section("jackal", TerrainCosts, "costmap")
+    # straddling it would strand on it. Lethal with the obstacle height limit at the clearance;
+    # with the limit left at the step limit (the Jackal file's choice) it only costs its height.
+    jackal = dataclasses.replace(load_robot_section("jackal", TerrainCosts, "costmap"),
+                                 obstacle_height_critical_m=JACKAL.limits.ground_clearance)
     assert jackal.obstacle_critical_m == JACKAL.limits.ground_clearance < 0.072 < jackal.step_critical_m
     rock = np.zeros((60, 60), np.float32)
     rock[27:33, 27:33] = 0.072
@@ -352,10 +353,13 @@ def test_a_rock_a_wheel_climbs_but_the_chassis_cannot_clear_is_lethal():
     assert not (_terms_of(rock, terrain=at_step).cost == 100).any()
 
 
-@pytest.mark.parametrize("robot", ["jackal", "jackal_j100", "husky"])
-def test_every_robot_file_limits_narrow_obstacles_to_its_ground_clearance(robot):
+@pytest.mark.parametrize("robot, limit", [("jackal", "step"), ("jackal_j100", "step"), ("husky", "clearance")])
+def test_the_robot_files_limit_narrow_obstacles_to_the_clearance_or_the_step(robot, limit):
+    # The Husky's narrow obstacles are lethal from its ground clearance (0.13 m, below its 0.15 m
+    # step); the Jackal keeps its step limit (its clearance would make grass bumps lethal).
     terrain = load_robot_section(robot, TerrainCosts, "costmap")
-    assert terrain.obstacle_critical_m == load_robot(robot).limits.ground_clearance <= terrain.step_critical_m
+    expected = load_robot(robot).limits.ground_clearance if limit == "clearance" else terrain.step_critical_m
+    assert terrain.obstacle_critical_m == expected <= terrain.step_critical_m
 
 
 def test_an_obstacle_limit_above_the_step_limit_is_refused():

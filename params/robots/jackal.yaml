@@ -110,7 +110,10 @@ costmap:                       # terrain costs for this robot (ganav_core.costma
     water: 100                 # rugd_4
   slope_critical_rad: 1.0      # the common traversability recipe's value
   step_critical_m: 0.08        # below the 0.098 m wheel radius: a Jackal cannot climb the recipe's 0.12 m
-  obstacle_height_critical_m: 0.065   # the ground clearance: a rock or log this tall cannot pass under the chassis
+  # Narrow obstacles stay at the step limit for a Jackal: at its 0.065 m ground clearance the
+  # opening also makes ordinary grass bumps lethal (wider than the chassis, which rides over them),
+  # which closed the way in 2 of 10 fresh off-road worlds (docs/navigation.md).
+  obstacle_height_critical_m: null
   roughness_critical_m: 0.05
   slope_weight: 0.4
   step_weight: 0.4
