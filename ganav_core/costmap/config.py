@@ -29,8 +29,8 @@ class TerrainCosts:
     slope_critical_rad: float = field(default=1.0, metadata={"min": 0.05, "max": 1.5})
     step_critical_m: float = field(default=0.12, metadata={"min": 0.01, "max": 2.0})
     # Obstacles narrower than the obstacle square (rocks, logs) are lethal from this height above the
-    # ground under them: the chassis' ground clearance, since the robot cannot straddle what is taller
-    # than that. None: step_critical_m. At most step_critical_m.
+    # ground under them, e.g. the chassis' ground clearance (the robot cannot straddle what is taller).
+    # None: step_critical_m. At most step_critical_m.
     obstacle_height_critical_m: float | None = field(default=None, metadata={"min": 0.01, "max": 2.0})
     roughness_critical_m: float = field(default=0.05, metadata={"min": 0.001, "max": 1.0})
     slope_weight: float = field(default=0.4, metadata={"min": 0.0})

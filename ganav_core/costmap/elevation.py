@@ -12,8 +12,8 @@ steps (rims, ledges, cliffs); (b) the top-hat: its mean over the morphological o
 means with an `obstacle_radius` square (planes and valleys pass an opening unchanged, anything
 narrower than the square is removed, so a box is a step over its whole footprint, its top
 included), taken of the heights less their trend plane so that heights rising into cells without
-data do not sink the opening there; it is lethal once it reaches the obstacle height limit (the
-chassis' ground clearance, at most the step limit: what the robot cannot straddle); below that only
+data do not sink the opening there; it is lethal once it reaches the obstacle height limit (at
+most the step limit; the Husky's is its ground clearance: what it cannot straddle); below that only
 as far as the top-hat of a `bump_radius` square reaches (a bump is felt, a graded walkway a few cm
 above the slope it crosses is not); (c) the height range of its own points less the LiDAR noise (a
 face inside the cell).
@@ -355,7 +355,7 @@ def _step_heights(mean, spread, ground, known, a, b, resolution, noise) -> tuple
 
 def terrain_cost(slope, step, roughness, known, costs: TerrainCosts, lethal: np.ndarray | None = None) -> np.ndarray:
     """int8 cost: weighted (value / critical, clipped at 1) x 99; lethal at a critical slope or step,
-    and where `lethal` is set (an obstacle taller than the ground clearance)."""
+    and where `lethal` is set (a narrow obstacle at the obstacle height limit)."""
     w_slope, w_step, w_rough = costs.weights
     s = np.minimum(slope / costs.slope_critical_rad, 1.0)
     st = np.minimum(step / costs.step_critical_m, 1.0)

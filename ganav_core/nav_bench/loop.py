@@ -425,10 +425,11 @@ class FailureWatch:
             along, across = c * (ox - x) + s * (oy - y), -s * (ox - x) + c * (oy - y)
             under = ((np.abs(along) <= profile.footprint_half_x + 0.5 * self.res)
                      & (np.abs(across) <= profile.footprint_half_y + 0.5 * self.res))
-            contact_lethal, contact_inside = in_grid("lethal", ox[under], oy[under])
+            cx, cy = ox[under], oy[under]
+            contact_lethal, contact_inside = in_grid("lethal", cx, cy)
             gap = math.nan
             if pgrid is not None and contact_inside.any():
-                row, col, _ = pgrid.lookup(ox[under][contact_inside], oy[under][contact_inside])
+                row, col, _ = pgrid.lookup(cx[contact_inside], cy[contact_inside])
                 gap = float(pgrid.clearance[row, col].min())
             f.update(contact_cells=int(under.sum()), contact_lethal_cells=int(contact_lethal.sum()),
                      contact_lethal_gap_m=gap)
