@@ -249,3 +249,53 @@ def test_recovery_config_names_a_bad_behaviour():
 
     with pytest.raises(ConfigError, match=r"recovery\.behaviours"):
         RecoveryConfig(behaviours=("clear", "dance"))
+
+
+
+def swing(progress_per_swing: float, seconds: float = 2000.0):
+    """A robot swinging 5 m across the way (covering metres, far more than reset_distance from where
+    the first recovery began) with wait-only recoveries; it gets `progress_per_swing` m nearer the
+    goal, 200 m ahead, every 16 s swing. Returns (time it gave up or None, the Recovery)."""
+    recovery = jackal_navigator(behaviours=("wait",), wait_time=1.0).recovery
+    for k in range(int(seconds / 0.1)):
+        t = k * 0.1
+        y = 5.0 * abs(((t / 8.0) % 2.0) - 1.0) - 2.5
+        x = progress_per_swing * t / 16.0
+        pose = (x, y, 0.0)
+        if recovery.active or recovery.watch(False, pose, t, math.hypot(200.0 - x, y)):
+            recovery.step(None, pose, t)
+        if recovery.exhausted:
+            return t, recovery
+    return None, recovery
+
+
+def test_swinging_far_from_where_recovery_began_is_not_progress_so_attempts_run_out():
+    # Every 40 s the goal check fires (never 1 m nearer the goal); the swing takes the robot 5 m
+    # from where the first recovery began, which is no reason to start counting again: 6 attempts,
+    # then it gives up (7 checks of 40 s, 6 waits of 1 s).
+    gave_up, recovery = swing(0.0)
+    assert recovery.total == 6 and gave_up == pytest.approx(7 * 40.0 + 6 * 1.0, abs=2.0)
+    # 1.5 m nearer per swing beats the goal check's 1 m in 40 s: no recovery at all.
+    gave_up, recovery = swing(1.5)
+    assert gave_up is None and recovery.total == 0
+    # 0.3 m per swing: the checks fire every 41 s, but every third attempt finds the robot 2 m
+    # nearer the goal than where the run of attempts began, so it starts counting again.
+    gave_up, recovery = swing(0.3)
+    assert gave_up is None and recovery.total > 2 * 6
+    assert recovery.attempts <= 3
+    # The log keeps every behaviour since the goal; the history only those since the count reset.
+    assert recovery.log == ["wait"] * recovery.total and len(recovery.history) == recovery.attempts
+
+
+def test_without_goal_distances_moving_away_from_where_recovery_began_resets_the_count():
+    # A caller that gives no goal distance: the distance moved is all there is to go by.
+    recovery = jackal_navigator(behaviours=("wait",), wait_time=1.0).recovery
+    assert recovery.watch(True, (0.0, 0.0, 0.0), 0.0) is False
+    assert recovery.watch(True, (0.0, 0.0, 0.0), 2.0)  # stalled for 2 s
+    recovery.step(None, (0.0, 0.0, 0.0), 2.0)
+    recovery.step(None, (0.0, 0.0, 0.0), 3.0)
+    assert not recovery.active and recovery.attempts == 1
+    recovery.watch(False, (1.9, 0.0, 0.0), 3.1)
+    assert recovery.attempts == 1
+    recovery.watch(False, (0.0, 2.0, 0.0), 3.2)
+    assert recovery.attempts == 0

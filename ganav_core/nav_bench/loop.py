@@ -400,7 +400,7 @@ class FailureWatch:
              "time_limit_s": limit_s, "decay_time_s": costmap.config.decay_time,
              "ground_clearance_m": profile.limits.ground_clearance, "step_limit_m": costmap.terrain.step_critical_m,
              "obstacle_limit_m": costmap.terrain.obstacle_critical_m,
-             "recoveries": ", ".join(nav.recovery.history)}
+             "recoveries": ", ".join(nav.recovery.log)}
 
         def in_grid(layer: str, px, py) -> tuple[np.ndarray, np.ndarray]:
             """(layer's value, inside) of the last planning grid ("lethal" or "blocked") at world points."""

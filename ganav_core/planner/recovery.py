@@ -11,8 +11,10 @@ blocked, for `stalled_time` counts as no progress too. Then one behaviour runs, 
 clear the costmap except round the robot, back up (its footprint checked against the costmap behind
 it), spin in place (checked the same way), wait. A behaviour that cannot run safely is skipped (not
 counted) and the next one starts at once. After each one the caller replans. `max_attempts`
-behaviours without the robot getting `reset_distance` from where the first of them began ->
-`exhausted`: the navigator stops and reports it, until a new goal.
+behaviours without the robot getting `reset_distance` nearer the goal (in a straight line) than
+where the first of them began -> `exhausted`: the navigator stops and reports it, until a new goal.
+Distance from that place does not count: a robot swinging between two plans covers metres and gets
+nowhere. Without a goal distance (a caller that gives none) the distance moved counts instead.
 """
 from __future__ import annotations
 
@@ -66,7 +68,7 @@ class RecoveryConfig:
     spin_speed: float = field(default=0.6, metadata={"min": 0.05, "max": 5.0})  # rad/s
     wait_time: float = field(default=5.0, metadata={"min": 0.0, "max": 600.0})  # s (Nav2's tree: 5)
     max_attempts: int = field(default=6, metadata={"min": 1, "max": 1000})  # Nav2's number_of_retries: 6
-    # Attempts start again from zero once the robot is this far from where they began.
+    # Attempts start again from zero once the robot is this much nearer the goal than where they began.
     reset_distance: float = field(default=2.0, metadata={"min": 0.1, "max": 100.0})  # m
 
     def __post_init__(self) -> None:
@@ -138,9 +140,11 @@ class Recovery:
         self.attempts = 0
         self.total = 0  # behaviours started since the goal was set
         self.exhausted = False
-        self.history: list[str] = []  # behaviours run (or skipped) since the last reset, in order
+        self.history: list[str] = []  # behaviours run (or skipped) since the attempts last reset, in order
+        self.log: list[str] = []  # every behaviour run (or skipped) since the goal was set, in order
         self._stalled_since: float | None = None
-        self._episode_start: tuple[float, float] | None = None
+        # x, y and the straight-line goal distance (None: not given) where the first attempt began
+        self._episode_start: tuple[float, float, float | None] | None = None
         self._behaviour: str | None = None
         self._turn = 0  # round-robin position: behaviours chosen, run or skipped
         self._start: tuple[float, float, float, float] | None = None  # x, y, yaw, t of the running behaviour
@@ -153,7 +157,7 @@ class Recovery:
     def reset(self) -> None:
         """A new goal: everything starts again."""
         self._reset_checkers()
-        self.attempts, self.total, self.exhausted, self.history, self._turn = 0, 0, False, [], 0
+        self.attempts, self.total, self.exhausted, self.history, self.log, self._turn = 0, 0, False, [], [], 0
         self._stalled_since = self._episode_start = self._behaviour = self._start = None
 
     def pause(self) -> None:
@@ -173,8 +177,7 @@ class Recovery:
         if not self.config.enabled or self.exhausted or self.active:
             return False
         x, y = float(pose[0]), float(pose[1])
-        if self._episode_start is not None and \
-                math.hypot(x - self._episode_start[0], y - self._episode_start[1]) >= self.config.reset_distance:
+        if self._got_on(x, y, goal_distance):
             self.attempts, self.history, self._episode_start, self._turn = 0, [], None, 0
         # Nearer the goal either way counts; a distance that is not known takes no part.
         nearer = [checker.check(distance, now) for checker, distance in
@@ -188,22 +191,37 @@ class Recovery:
         if self.attempts >= self.config.max_attempts:
             self.exhausted = True
             return False
-        self._begin(pose, now)
+        self._begin(pose, now, goal_distance)
         return True
 
-    def _begin(self, pose, now: float) -> None:
+    def _got_on(self, x: float, y: float, goal_distance: float | None) -> bool:
+        """The robot got `reset_distance` nearer the goal than where this run of attempts began (or,
+        without goal distances, that far from it)."""
+        if self._episode_start is None:
+            return False
+        x0, y0, goal0 = self._episode_start
+        if goal0 is not None and goal_distance is not None and math.isfinite(goal_distance):
+            return goal_distance <= goal0 - self.config.reset_distance
+        return math.hypot(x - x0, y - y0) >= self.config.reset_distance
+
+    def _begin(self, pose, now: float, goal_distance: float | None = None) -> None:
         behaviours = self.config.behaviours
         self._behaviour = behaviours[self._turn % len(behaviours)]
         self._turn += 1
         self.attempts += 1
         self.total += 1
         if self._episode_start is None:
-            self._episode_start = (float(pose[0]), float(pose[1]))
+            known = goal_distance is not None and math.isfinite(goal_distance)
+            self._episode_start = (float(pose[0]), float(pose[1]), float(goal_distance) if known else None)
         self._start = (float(pose[0]), float(pose[1]), float(pose[2]), float(now))
         self._spin_direction = None
 
-    def _finish(self, what: str) -> None:
+    def _note(self, what: str) -> None:
         self.history.append(what)
+        self.log.append(what)
+
+    def _finish(self, what: str) -> None:
+        self._note(what)
         self._behaviour = self._start = None
         self._reset_checkers()
         self._stalled_since = None
@@ -218,7 +236,7 @@ class Recovery:
             # Skipped: it does not count; the next one in turn starts now.
             self.attempts -= 1
             self.total -= 1
-            self._begin(pose, now)
+            self._begin(pose, now)  # the run of attempts already began: its start stays
         self._finish("none could run")
         return RecoveryStep(0.0, 0.0, "recovery: no behaviour can run safely here", done=True)
 
@@ -247,7 +265,7 @@ class Recovery:
                 return RecoveryStep(0.0, 0.0, f"{n}: backed up {travelled:.2f} m", done=True)
             if not self.backup_clear(pgrid, (x, y, yaw), left):
                 if travelled < 1e-3:
-                    self.history.append("backup (blocked)")
+                    self._note("backup (blocked)")
                     return None
                 self._finish("backup")
                 return RecoveryStep(0.0, 0.0, f"{n}: backed up {travelled:.2f} m, the rest is not clear", done=True)
@@ -258,7 +276,7 @@ class Recovery:
             first = 1.0 if toward >= 0 else -1.0
             clear = [d for d in (first, -first) if self.spin_clear(pgrid, (x, y, yaw), d * cfg.spin_angle)]
             if not clear:
-                self.history.append("spin (blocked)")
+                self._note("spin (blocked)")
                 return None
             self._spin_direction = clear[0]
         allowance = 2.0 * cfg.spin_angle / self.w_max + 2.0
