@@ -159,7 +159,8 @@ class CostmapNode(Node):
         cleared = self.costmap.clear_outside(radius)
         self.clears += 1
         self.dirty = True
-        self.get_logger().info(f"cleared the costmap beyond {radius:g} m from the robot ({cleared} cells forgotten)")
+        kept = max(radius, self.costmap.keep_radius)
+        self.get_logger().info(f"cleared the costmap beyond {kept:g} m from the robot ({cleared} cells forgotten)")
 
     def _bad_frame(self, kind: str, frame_id: str) -> None:
         """Drop a message whose frame the profile does not name; report it once, naming the fix."""

@@ -88,3 +88,26 @@ def test_a_mask_that_scrolls_the_window_never_publishes_the_elevation_of_the_old
     assert np.array_equal(after, costmap.layer("fused"))
     box = np.argwhere(before == before.max())
     assert before.max() > 0 and np.array_equal(np.argwhere(after == before.max()), box - [0, 3])
+
+
+def test_clearing_never_forgets_what_the_lidar_cannot_see_again_beside_the_robot():
+    # A Husky's lowest beam meets the ground 3.46 m out; its keep radius is 4.17 m. Asked to clear
+    # beyond 3 m, it keeps a box 3.5-3.8 m away, inside that radius, and forgets one 8.7 m away.
+    husky = load_robot("husky")
+    costmap = Costmap(CostmapConfig(decay_time=0.0, robot="husky"), robot=husky)
+    near, far = (7.5, 7.8, -0.2, 0.2, 0.3), (-5.0, -4.7, -0.2, 0.2, 0.5)
+    for i, x in enumerate((0.0, 4.0)):
+        odom_T_base = planar_pose_matrix(x, 0.0, 0.0)
+        points = cast(odom_T_base @ base_from_lidar(husky.lidar_mount), boxes=[near, far])
+        costmap.update_scan(points, 1_000_000_000 + i * 100_000_000, odom_T_base)
+    cost = costmap.layer("elevation")
+    assert (cost[footprint_cells(costmap, *near[:4])] == 100).any()
+    assert (cost[footprint_cells(costmap, *far[:4])] == 100).any()
+    assert costmap.keep_radius == pytest.approx(keep_radius(CostmapConfig(robot="husky"), husky))
+    costmap.clear_outside(3.0)
+    cost = costmap.layer("elevation")
+    assert (cost[footprint_cells(costmap, *near[:4])] == 100).any()
+    assert (cost[footprint_cells(costmap, *far[:4])] == -1).all()
+    cx, cy = costmap.window.geometry.cell_centres()
+    distance = np.hypot(cx - 4.0, cy)
+    assert (cost[distance > costmap.keep_radius + 3 * 0.1] == -1).all()

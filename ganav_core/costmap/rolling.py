@@ -14,7 +14,8 @@ Every update first moves the window to the robot, then drops cells older than `d
 behind the newest stamp seen, except within `decay_keep_radius` of the robot: what the sensors saw
 there (a low rock now under the LiDAR's lowest beam) stays until it is measured again. Each cell
 keeps the stamp of its last observation (`age`). `clear_outside(radius)` forgets everything
-further than `radius` from the robot (a recovery behaviour, as Nav2's "clear except region").
+further than `radius` (at least the keep radius) from the robot (a recovery behaviour, as Nav2's
+"clear except region").
 Inputs that would present old data as new are refused with InputRejected (the node counts them).
 """
 from __future__ import annotations
@@ -178,9 +179,10 @@ class Costmap:
 
     def clear_outside(self, radius: float) -> int:
         """Forget every observation further than `radius` m from the robot (semantic and elevation),
-        keeping what is round it; returns the number of cells that held something."""
+        keeping what is round it, and never within the decay's keep radius: what the LiDAR cannot see
+        beside the robot would not come back. Returns the number of cells that held something."""
         w = self.window
-        far = ~disc_round_centre(w.rows, w.cols, w.resolution, max(float(radius), 0.0))
+        far = ~disc_round_centre(w.rows, w.cols, w.resolution, max(float(radius), self.keep_radius, 0.0))
         held = far & ((w["semantic"] != UNKNOWN) | (w["count"] > 0))
         w["semantic"][far] = UNKNOWN
         w["semantic_stamp"][far] = -np.inf
