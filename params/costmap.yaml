@@ -21,8 +21,8 @@
       bump_radius: 0.4             # m: below the step limit, only bumps up to twice as wide cost their height
       height_noise: 0.02           # m: height ranges within one cell up to this are LiDAR noise
       decay_time: 30.0             # s; cells not seen for longer are dropped (0 keeps them)
-      # decay_keep_radius: 2.4     # m round the robot where cells never decay (unset: the LiDAR's blind
-      #                            # radius + the footprint's circumscribed radius; 0 turns it off)
+      # decay_keep_radius: 2.4     # m round the robot where cells never decay nor are cleared (unset: the
+      #                            # LiDAR's blind radius + the footprint's circumscribed radius; 0 turns it off)
       surface_fill_radius: 1.0     # m; elevation projection only
       occlusion_tolerance_px: 1.0  # elevation projection only
       # unseen_in_view_cost: 50    # cost for cells in view showing no ground group (unset: left as they are)

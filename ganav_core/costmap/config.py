@@ -115,6 +115,7 @@ class CostmapConfig:
     # the LiDAR's lowest beam, under the camera's view), so what they saw there stays until seen
     # again. None: the sensors' blind radius (where the LiDAR's lowest beam and the camera's lowest
     # ray meet the ground, the further) plus the footprint's circumscribed radius; 0 turns it off.
+    # A clear (clear_outside, the recovery's) never forgets within it either.
     decay_keep_radius: float | None = field(default=None, metadata={"min": 0.0, "max": 100.0})
     # Elevation projection: gaps between LiDAR rings take the mean height of measured cells this near (m).
     surface_fill_radius: float = field(default=1.0, metadata={"min": 0.0, "max": 20.0})
