@@ -95,7 +95,9 @@ def test_overload_keeps_the_newest_frame_and_counts_drops(checkpoint):
     # Under one DDS fragment (64 KB): a burst of fragmented frames can stall Fast DDS's reassembly on a
     # loaded 2-core host for many seconds, which would test the transport rather than the node.
     frame = rng.integers(0, 256, (120, 160, 3), dtype=np.uint8)
-    params = {"checkpoint": str(checkpoint), "backend": "torch", "threads": 1, "input_size": [240, 320],
+    # The network runs at 480 x 640 (frames are resized up): about 4x the work of 240 x 320, which a
+    # fast machine segments at more than 30 frames/s on one thread; the burst must overload the node.
+    params = {"checkpoint": str(checkpoint), "backend": "torch", "threads": 1, "input_size": [480, 640],
               "diagnostics_rate": 5.0}
     with node_process("ganav_ros.segmentation_node", params, domain) as proc, Peer(domain) as peer:
         wait_for_line(proc, "segmenting")
