@@ -159,7 +159,7 @@ class CostmapNode(Node):
         cleared = self.costmap.clear_outside(radius)
         self.clears += 1
         self.dirty = True
-        kept = max(radius, self.costmap.keep_radius)
+        kept = self.costmap.kept_radius(radius)
         self.get_logger().info(f"cleared the costmap beyond {kept:g} m from the robot ({cleared} cells forgotten)")
 
     def _bad_frame(self, kind: str, frame_id: str) -> None:

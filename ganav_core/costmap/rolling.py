@@ -177,12 +177,16 @@ class Costmap:
                     w[name][cells] = fill
             self._terms = None
 
+    def kept_radius(self, radius: float) -> float:
+        """The radius a clear beyond `radius` really keeps round the robot."""
+        return max(float(radius), self.keep_radius, 0.0)
+
     def clear_outside(self, radius: float) -> int:
         """Forget every observation further than `radius` m from the robot (semantic and elevation),
         keeping what is round it, and never within the decay's keep radius: what the LiDAR cannot see
         beside the robot would not come back. Returns the number of cells that held something."""
         w = self.window
-        far = ~disc_round_centre(w.rows, w.cols, w.resolution, max(float(radius), self.keep_radius, 0.0))
+        far = ~disc_round_centre(w.rows, w.cols, w.resolution, self.kept_radius(radius))
         held = far & ((w["semantic"] != UNKNOWN) | (w["count"] > 0))
         w["semantic"][far] = UNKNOWN
         w["semantic_stamp"][far] = -np.inf
