@@ -131,3 +131,43 @@ def test_train_then_report_tabulates_the_eval_figures_of_every_run(tmp_path, cap
     assert text == render_markdown(report)
     assert "| GA-Nav-r32 (GA head at 1/32) |" in text and "84.90" in text  # the paper's figure beside ours
     assert "± " in text and "(1 seed)" in text and "Not trained yet: segformer seed 0." in text
+
+
+def test_records_let_a_fresh_clone_report_runs_trained_elsewhere_and_only_for_the_same_recipe(tmp_path):
+    import shutil
+
+    from ganav_core.bench.paper_record import sha256
+    from ganav_core.config import config_to_dict
+
+    results = tmp_path / "results"
+    plan_path = _plan(tmp_path, {"r32": [0], "linear": [0]}, results_dir=str(results))
+    assert main(["bench", "paper", "train", "--plan", str(plan_path), "--workers", "0"]) == 0
+    plan = load_plan(plan_path)
+    record = json.loads((results / "r32_seed0.json").read_text())
+    final = run_dir(plan, "r32", 0) / "final.pt"
+    assert record["checkpoint_sha256"] == sha256(final)
+    assert record["recipe"] == json.loads(json.dumps(config_to_dict(run_config(plan, "r32", 0))))
+    assert record["training"]["loss"][-1][0] == 2 and record["training"]["train_seconds"] > 0
+    eval_json = tmp_path / "eval.json"
+    assert main(["eval", "--checkpoint", str(final), "--dataset", "rugd", "--root", str(tmp_path / "other"),
+                 "--split", "all", "--workers", "0", "--json", str(eval_json)]) == 0
+    assert record["sets"]["shifted"]["result"]["mIoU"] == json.loads(eval_json.read_text())["mIoU"]
+
+    args = ["--rounds", "0", "--workers", "0"]
+    here = tmp_path / "here.md"
+    assert main(["bench", "paper", "report", "--plan", str(plan_path), "--out", str(here), *args]) == 0
+    shutil.rmtree(tmp_path / "runs")  # a fresh clone: no weights, only the records
+    fresh = tmp_path / "fresh.md"
+    assert main(["bench", "paper", "report", "--plan", str(plan_path), "--out", str(fresh), *args]) == 0
+    a, b = (json.loads(p.with_suffix(".json").read_text()) for p in (here, fresh))
+    assert b["missing"] == [] and a["rows"]["r32"]["summary"] == b["rows"]["r32"]["summary"]
+    assert b["rows"]["linear"]["runs"]["0"]["rocket"] == a["rows"]["linear"]["runs"]["0"]["rocket"]
+
+    # A record of another recipe (here: another learning rate) no longer stands for the plan's run.
+    record["recipe"]["optim"]["lr"] = 0.5
+    (results / "r32_seed0.json").write_text(json.dumps(record))
+    assert main(["bench", "paper", "report", "--plan", str(plan_path), "--out", str(fresh), *args]) == 0
+    c = json.loads(fresh.with_suffix(".json").read_text())
+    assert set(c["rows"]) == {"linear"}
+    assert c["missing"][0]["row"] == "r32" and "trained with a different recipe" in c["missing"][0]["why"]
+    assert "r32 seed 0: its record is not used" in fresh.read_text()

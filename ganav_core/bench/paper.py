@@ -14,6 +14,7 @@ from pathlib import Path
 
 from ..errors import GanavError
 from .paper_plan import ROWS, PaperPlan, load_plan, run_dir, selected, train_plan
+from .paper_record import load_record, write_record
 
 DEFAULT_PLAN = "params/paper/synthetic.yaml"
 RUNTIME_SIZE = (300, 375)  # the paper's RUGD crop (H, W); its runtime table's own input is 688 x 550
@@ -51,6 +52,8 @@ def run(args) -> int:
     plan = load_plan(args.plan)
     if args.action == "train":
         train_plan(plan, args.rows, args.seeds, args.iterations)
+        if plan.results_dir is not None and args.iterations is None:
+            record_runs(plan, args.rows, args.seeds, args.max_images, args.workers, args.device)
         return 0
     report = build_report(plan, args.rows, args.seeds, max_images=args.max_images, workers=args.workers,
                           device=args.device, rounds=args.rounds, runtime_size=tuple(args.runtime_size),
@@ -88,6 +91,31 @@ def _scored(plan: PaperPlan, row: str, seed: int, set_name: str, max_images, wor
               **scored.result.to_dict(scored.grouping.group_names)}
     cache.write_text(json.dumps({"key": key, "result": result}, indent=1))
     return result
+
+
+def score_run(plan: PaperPlan, row: str, seed: int, max_images, workers, device) -> dict:
+    """A trained run's scores on every held-out set of the plan and its rocket shares, recorded in the
+    plan's results_dir when it has one."""
+    final = run_dir(plan, row, seed) / "final.pt"
+    sets = {name: _scored(plan, row, seed, name, max_images, workers, device) for name in plan.test_sets}
+    rocket = rocket_shares(final)
+    write_record(plan, row, seed, sets, rocket, max_images)
+    return {"checkpoint": str(final), "sets": sets, "rocket": rocket}
+
+
+def record_runs(plan: PaperPlan, rows, seeds, max_images, workers, device, log=print) -> None:
+    """After training: score and record every trained run whose record is missing or stale, when the
+    held-out sets are on this machine (otherwise `report` does it later)."""
+    absent = [name for name, test in plan.test_sets.items() if not Path(test.root).exists()]
+    if absent:
+        roots = ", ".join(str(plan.test_sets[n].root) for n in absent)
+        log(f"held-out set(s) {', '.join(absent)} not found ({roots}): runs are scored and recorded by "
+            "`ganav bench paper report`")
+        return
+    for row, seed in selected(plan, rows, seeds):
+        if (run_dir(plan, row, seed) / "final.pt").is_file() and load_record(plan, row, seed, max_images)[0] is None:
+            log(f"scoring {row} seed {seed}")
+            score_run(plan, row, seed, max_images, workers, device)
 
 
 def rocket_shares(checkpoint: Path) -> dict:
@@ -162,14 +190,21 @@ def build_report(plan: PaperPlan, rows=None, seeds=None, max_images=None, worker
               "max_images": max_images, "rows": {}, "missing": []}
     for row, seed in selected(plan, rows, seeds):
         final = run_dir(plan, row, seed) / "final.pt"
-        if not final.is_file():
-            report["missing"].append({"row": row, "seed": seed, "checkpoint": str(final)})
-            continue
-        log(f"scoring {row} seed {seed}")
+        if final.is_file():
+            log(f"scoring {row} seed {seed}")
+            run = score_run(plan, row, seed, max_images, workers, device)
+        else:
+            record, why = load_record(plan, row, seed, max_images)
+            if record is None:
+                report["missing"].append({"row": row, "seed": seed, "checkpoint": str(final),
+                                          **({"why": why} if why else {})})
+                continue
+            log(f"{row} seed {seed}: from its record (no {final} here)")
+            run = {"checkpoint": f"sha256:{record['checkpoint_sha256']}", "sets": {n: record["sets"][n]["result"]
+                   for n in plan.test_sets}, "rocket": record["rocket"], "recorded_utc": record["recorded_utc"]}
         entry = report["rows"].setdefault(row, {"title": ROWS[row].title, "paper_rugd_miou": ROWS[row].paper_rugd_miou,
                                                 "runs": {}})
-        sets = {name: _scored(plan, row, seed, name, max_images, workers, device) for name in plan.test_sets}
-        entry["runs"][seed] = {"checkpoint": str(final), "sets": sets, "rocket": rocket_shares(final)}
+        entry["runs"][seed] = run
     if not report["rows"]:
         raise GanavError(f"{plan.path}: no trained run to report; train first: "
                          f"ganav bench paper train --plan {plan.path}")
@@ -297,4 +332,6 @@ def render_markdown(report: dict) -> str:
         lines.append(f"| {c['claim']} | {c['set']} | {c['difference']:+.2f} | {paper} | {c['verdict']} |")
     if report["missing"]:
         lines += ["", "Not trained yet: " + ", ".join(f"{m['row']} seed {m['seed']}" for m in report["missing"]) + "."]
+        lines += [f"- {m['row']} seed {m['seed']}: its record is not used: {m['why']}" for m in report["missing"]
+                  if "why" in m]
     return "\n".join(lines) + "\n"

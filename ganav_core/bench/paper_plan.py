@@ -2,8 +2,9 @@
 input size, iterations) with only the network (or the GA loss) changed, trained once per seed.
 
 A plan file (`params/paper/*.yaml`) names the common recipe, the seeds of each row, the held-out
-sets and where the runs go; `ganav bench paper train` trains what is missing (resuming a run that
-stopped), `ganav bench paper report` scores and tabulates them (`paper.py`).
+sets, where the runs go and where each scored run's record is kept (`paper_record.py`); `ganav
+bench paper train` trains what is missing (resuming a run that stopped), `ganav bench paper report`
+scores and tabulates them (`paper.py`).
 """
 from __future__ import annotations
 
@@ -58,6 +59,7 @@ class PaperPlan:
     test_sets: dict[str, TestSet]  # name -> held-out set (the first is the main one)
     iterations: int | None = None  # None: the recipe's own
     path: Path | None = None
+    results_dir: Path | None = None  # one JSON record per scored run (paper_record.py); None: none kept
 
 
 def _where(path: Path, key: str) -> str:
@@ -70,7 +72,7 @@ def load_plan(path: str | Path) -> PaperPlan:
     doc = read_yaml(path)
     if not isinstance(doc, dict):
         raise ConfigError(f"{path}: expected a mapping with keys name, base_recipe, out_dir, rows, test_sets")
-    allowed = {"name", "base_recipe", "out_dir", "rows", "test_sets", "iterations"}
+    allowed = {"name", "base_recipe", "out_dir", "results_dir", "rows", "test_sets", "iterations"}
     unknown = sorted(set(doc) - allowed)
     if unknown:
         raise ConfigError(f"{_where(path, unknown[0])}: unknown key; allowed: {', '.join(sorted(allowed))}")
@@ -107,7 +109,8 @@ def load_plan(path: str | Path) -> PaperPlan:
         raise ConfigError(f"{_where(path, 'iterations')}: expected a positive integer, got {iterations!r}")
     plan = PaperPlan(name=str(doc.get("name", path.stem)), base_recipe=Path(doc["base_recipe"]),
                      out_dir=Path(doc.get("out_dir", f"runs/paper_{path.stem}")), rows=parsed_rows,
-                     test_sets=parsed_sets, iterations=iterations, path=path)
+                     test_sets=parsed_sets, iterations=iterations, path=path,
+                     results_dir=Path(doc["results_dir"]) if doc.get("results_dir") else None)
     base_recipe(plan)  # a bad recipe stops here, before any training
     return plan
 

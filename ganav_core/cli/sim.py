@@ -25,6 +25,9 @@ def register(sub) -> None:
     p.add_argument("--shift", nargs="*", metavar="KIND",
                    help="a held-out set: looks and camera effects outside the training ranges, labels and poses "
                         f"as without; kinds {', '.join(SHIFT_KINDS)} (no kind named: all)")
+    p.add_argument("--looks", choices=("standard", "wide"), default="standard",
+                   help="wide: lighting, skies, haze, exposure and colours vary more than the standard worlds' and "
+                        "stop short of --shift's ranges (a training set); labels and poses as standard")
     p.set_defaults(func=_dataset)
 
     p = sim_sub.add_parser("preview", help="write a rendered frame, its ground-truth overlay and a top-down map")
@@ -109,7 +112,8 @@ def _dataset(args) -> int:
 
     report = write_dataset(args.out, args.n, args.seed, scenarios=tuple(args.scenario or SCENARIOS),
                            width=args.width, height=args.height, frames_per_world=args.frames_per_world,
-                           progress=progress, shift=SHIFT_KINDS if args.shift == [] else args.shift)
+                           progress=progress, shift=SHIFT_KINDS if args.shift == [] else args.shift,
+                           looks=args.looks)
     if report.skipped:
         print(f"{args.out} already holds this dataset; nothing to do")
     else:

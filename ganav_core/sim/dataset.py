@@ -12,7 +12,9 @@ is black (0, 0, 0), RUGD's void colour.
 
 With `shift` kinds (ganav_core.sim.shift) the same worlds and views come out with looks and
 camera effects outside the training ranges: a held-out set whose labels and poses equal the
-unshifted set of the same seed.
+unshifted set of the same seed. With `looks="wide"` (ganav_core.sim.looks) the same worlds and
+views come out with more varied lighting, skies and colours that stop short of the shifted ranges:
+a training set for models that should not learn one look.
 """
 from __future__ import annotations
 
@@ -29,6 +31,7 @@ import numpy as np
 from ..errors import GanavError
 from ..robots import CameraMount, CameraSpec, load_robot
 from .camera import CameraRenderer
+from .looks import LOOKS, widen
 from .preview import colour_labels
 from .robot import footprint_samples, terrain_attitude
 from .scenarios import SCENARIOS, make_world
@@ -93,13 +96,20 @@ def _check_out(out: Path, recipe: dict) -> bool:
     return True
 
 
+def _check_looks(looks: str) -> None:
+    if looks not in LOOKS:
+        raise GanavError(f"--looks {looks!r}: choose from {', '.join(LOOKS)}")
+
+
 def render_frames(n: int, seed: int, scenarios=SCENARIOS, width: int = 688, height: int = 550,
-                  frames_per_world: int = 20, shift=()):
+                  frames_per_world: int = 20, shift=(), looks: str = "standard"):
     """(scenario, frame index within it, RGB uint8, class ids uint8) for `n` frames spread over
     `scenarios` in turn, scenario by scenario; the same arguments give the same frames. `shift`
-    kinds change only the images: classes and poses are those of the unshifted frames."""
+    kinds and `looks="wide"` (ganav_core.sim.looks) change only the images: classes and poses are
+    those of the standard frames."""
     scenarios = tuple(scenarios)
     kinds = shift_kinds(shift)
+    _check_looks(looks)
     profiles = [load_robot("jackal"), load_robot("husky")]
     per_scenario = {s: [i for i in range(n) if i % len(scenarios) == k] for k, s in enumerate(scenarios)}
     for k, scenario in enumerate(scenarios):
@@ -109,6 +119,8 @@ def render_frames(n: int, seed: int, scenarios=SCENARIOS, width: int = 688, heig
                 world = make_world(scenario, seed * 1000 + world_index)
                 rng = np.random.default_rng([seed, k, world_index, 11])
                 renderers = {}
+                if looks == "wide":  # its own stream too, apart from the poses' and the shift's
+                    world = widen(world, np.random.default_rng([seed, k, world_index, 17]))
                 if kinds:
                     # Its own stream: the pose stream `rng` must not see the shift.
                     world_shift = Shift(kinds, np.random.default_rng([seed, k, world_index, 13]))
@@ -131,7 +143,7 @@ def render_frames(n: int, seed: int, scenarios=SCENARIOS, width: int = 688, heig
 
 
 def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width: int = 688, height: int = 550,
-                  frames_per_world: int = 20, progress=None, shift=()) -> DatasetReport:
+                  frames_per_world: int = 20, progress=None, shift=(), looks: str = "standard") -> DatasetReport:
     """Render `n` frames (spread over `scenarios` in turn) with exact labels into `out`; `shift`:
     kinds of held-out looks and camera effects (ganav_core.sim.shift.SHIFT_KINDS)."""
     out = Path(out)
@@ -152,6 +164,9 @@ def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width
                   frames_per_world=frames_per_world)
     if kinds:  # only then, so that unshifted folders made before keep their recipe
         recipe["shift"] = list(kinds)
+    _check_looks(looks)
+    if looks != "standard":
+        recipe["looks"] = looks
     if _check_out(out, recipe):
         return DatasetReport(out=out, skipped=True)
     tmp = out.parent / f".{out.name}.partial-{os.getpid()}"
@@ -164,7 +179,7 @@ def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width
             (tmp / LABELS_DIR / scenario).mkdir(parents=True)
             report.frames[scenario] = 0
         for done, (scenario, frame, rgb, classes) in enumerate(
-                render_frames(n, seed, scenarios, width, height, frames_per_world, kinds), start=1):
+                render_frames(n, seed, scenarios, width, height, frames_per_world, kinds, looks), start=1):
             name = f"{scenario}_{frame:05d}.png"
             cv2.imwrite(str(tmp / FRAMES_DIR / scenario / name), cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
             label_bgr = cv2.cvtColor(colour_labels(classes), cv2.COLOR_RGB2BGR)
