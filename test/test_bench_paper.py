@@ -70,6 +70,8 @@ def test_a_plan_refuses_unknown_keys_and_a_fine_tuning_recipe(tmp_path):
     recipe.write_text(yaml.safe_dump({**yaml.safe_load(recipe.read_text()), "init_checkpoint": "x.pt"}))
     with pytest.raises(ConfigError, match="init_checkpoint is set"):
         load_plan(path)
+    with pytest.raises(ConfigError, match="plan.yaml: notes: .*missing.md is not a file"):
+        load_plan(_plan(tmp_path, {"r16": [0]}, notes=str(tmp_path / "missing.md")))
 
 
 def test_spread_is_the_mean_and_sample_deviation():
@@ -140,7 +142,9 @@ def test_records_let_a_fresh_clone_report_runs_trained_elsewhere_and_only_for_th
     from ganav_core.config import config_to_dict
 
     results = tmp_path / "results"
-    plan_path = _plan(tmp_path, {"r32": [0], "linear": [0]}, results_dir=str(results))
+    notes = tmp_path / "notes.md"
+    notes.write_text("## What the tables show\n\nHand-written.\n")
+    plan_path = _plan(tmp_path, {"r32": [0], "linear": [0]}, results_dir=str(results), notes=str(notes))
     assert main(["bench", "paper", "train", "--plan", str(plan_path), "--workers", "0"]) == 0
     plan = load_plan(plan_path)
     record = json.loads((results / "r32_seed0.json").read_text())
@@ -162,6 +166,7 @@ def test_records_let_a_fresh_clone_report_runs_trained_elsewhere_and_only_for_th
     a, b = (json.loads(p.with_suffix(".json").read_text()) for p in (here, fresh))
     assert b["missing"] == [] and a["rows"]["r32"]["summary"] == b["rows"]["r32"]["summary"]
     assert b["rows"]["linear"]["runs"]["0"]["rocket"] == a["rows"]["linear"]["runs"]["0"]["rocket"]
+    assert "## What the tables show\n\nHand-written.\n" in fresh.read_text()
 
     # A record of another recipe (here: another learning rate) no longer stands for the plan's run.
     record["recipe"]["optim"]["lr"] = 0.5

@@ -187,7 +187,8 @@ def build_report(plan: PaperPlan, rows=None, seeds=None, max_images=None, worker
                  rounds: int = 5, runtime_size=RUNTIME_SIZE, threads: int = 2, log=print) -> dict:
     report = {"plan": str(plan.path), "name": plan.name, "base_recipe": str(plan.base_recipe),
               "iterations": plan.iterations, "test_sets": {k: vars(v) for k, v in plan.test_sets.items()},
-              "max_images": max_images, "rows": {}, "missing": []}
+              "max_images": max_images, "rows": {}, "missing": [],
+              "notes": plan.notes.read_text().strip() if plan.notes else None}
     for row, seed in selected(plan, rows, seeds):
         final = run_dir(plan, row, seed) / "final.pt"
         if final.is_file():
@@ -276,6 +277,8 @@ def render_markdown(report: dict) -> str:
     lines += [f"| {name} | {s['dataset']} | `{s['root']}` | {s['split']} |" for name, s in report["test_sets"].items()]
     lines += ["", f"Regenerate: `ganav bench paper train --plan {report['plan']}` then "
               f"`ganav bench paper report --plan {report['plan']}`.", ""]
+    if report.get("notes"):
+        lines += [report["notes"], ""]
     header = "| row | " + " | ".join(f"mIoU {s}" for s in sets) + " | paper mIoU (RUGD) |"
     rule = "|---|" + "---|" * (len(sets) + 1)
     for title, names in TABLES.items():

@@ -60,6 +60,7 @@ class PaperPlan:
     iterations: int | None = None  # None: the recipe's own
     path: Path | None = None
     results_dir: Path | None = None  # one JSON record per scored run (paper_record.py); None: none kept
+    notes: Path | None = None  # hand-written markdown the report puts above its tables (what they show)
 
 
 def _where(path: Path, key: str) -> str:
@@ -72,7 +73,7 @@ def load_plan(path: str | Path) -> PaperPlan:
     doc = read_yaml(path)
     if not isinstance(doc, dict):
         raise ConfigError(f"{path}: expected a mapping with keys name, base_recipe, out_dir, rows, test_sets")
-    allowed = {"name", "base_recipe", "out_dir", "results_dir", "rows", "test_sets", "iterations"}
+    allowed = {"name", "base_recipe", "out_dir", "results_dir", "notes", "rows", "test_sets", "iterations"}
     unknown = sorted(set(doc) - allowed)
     if unknown:
         raise ConfigError(f"{_where(path, unknown[0])}: unknown key; allowed: {', '.join(sorted(allowed))}")
@@ -110,7 +111,10 @@ def load_plan(path: str | Path) -> PaperPlan:
     plan = PaperPlan(name=str(doc.get("name", path.stem)), base_recipe=Path(doc["base_recipe"]),
                      out_dir=Path(doc.get("out_dir", f"runs/paper_{path.stem}")), rows=parsed_rows,
                      test_sets=parsed_sets, iterations=iterations, path=path,
-                     results_dir=Path(doc["results_dir"]) if doc.get("results_dir") else None)
+                     results_dir=Path(doc["results_dir"]) if doc.get("results_dir") else None,
+                     notes=Path(doc["notes"]) if doc.get("notes") else None)
+    if plan.notes is not None and not plan.notes.is_file():
+        raise ConfigError(f"{_where(path, 'notes')}: {plan.notes} is not a file")
     base_recipe(plan)  # a bad recipe stops here, before any training
     return plan
 
