@@ -70,7 +70,7 @@ def test_a_plan_refuses_unknown_keys_and_a_fine_tuning_recipe(tmp_path):
     recipe.write_text(yaml.safe_dump({**yaml.safe_load(recipe.read_text()), "init_checkpoint": "x.pt"}))
     with pytest.raises(ConfigError, match="init_checkpoint is set"):
         load_plan(path)
-    with pytest.raises(ConfigError, match="plan.yaml: notes: .*missing.md is not a file"):
+    with pytest.raises(ConfigError, match=r"plan\.yaml: notes: .*missing\.md is not a file"):
         load_plan(_plan(tmp_path, {"r16": [0]}, notes=str(tmp_path / "missing.md")))
 
 
