@@ -126,7 +126,7 @@ def test_train_then_report_tabulates_the_eval_figures_of_every_run(tmp_path, cap
     # The rocket photo: every pixel goes to some group.
     shares = report["rows"]["linear"]["runs"]["0"]["rocket"]
     assert sum(shares.values()) == pytest.approx(100.0, abs=0.1)
-    assert set(report["runtime"]["rows"]) == {"r32", "linear"}
+    assert set(report["runtime"]["rows"]) == {"r32", "linear", "segformer"}  # untrained rows are timed too
     assert report["runtime"]["rows"]["r32"]["params_m"] == pytest.approx(6.19, abs=0.01)
     assert all(f["peak_mib"] > 0 and f["img_per_s"] > 0 for f in report["runtime"]["rows"].values())
     text = out.read_text()

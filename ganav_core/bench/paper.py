@@ -216,7 +216,9 @@ def build_report(plan: PaperPlan, rows=None, seeds=None, max_images=None, worker
     if rounds > 0:
         log("timing the networks")
         report["runtime"] = {"size": list(runtime_size), "threads": threads, "rounds": rounds,
-                             "rows": _runtime(list(report["rows"]), rounds, runtime_size, threads)}
+                             # every selected row, trained or not: speed does not depend on the weights
+                             "rows": _runtime(list(dict.fromkeys(r for r, _ in selected(plan, rows, seeds))), rounds,
+                                              runtime_size, threads)}
     report["comparisons"] = comparisons(report, next(iter(plan.test_sets)))
     return report
 
@@ -315,7 +317,7 @@ def render_markdown(report: dict) -> str:
         for n, f in rt["rows"].items():
             paper = PAPER_RUNTIME.get(n, ("-",) * 4)
             mib = f"{f['peak_mib']:.0f}" if f.get("peak_mib") is not None else "-"
-            lines.append(f"| {rows[n]['title']} | {f['params_m']:.2f} | {f['gmacs_modules']:.2f} | "
+            lines.append(f"| {ROWS[n].title} | {f['params_m']:.2f} | {f['gmacs_modules']:.2f} | "
                          f"{f['img_per_s']:.1f} | {mib} | " + " | ".join(str(v) for v in paper) + " |")
         lines.append("")
     lines += ["## A real photo", "",
