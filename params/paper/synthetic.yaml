@@ -11,7 +11,7 @@ name: synthetic
 base_recipe: params/train/synthetic_r16_wide_looks.yaml
 out_dir: runs/paper
 results_dir: docs/paper/runs
-notes: docs/paper/notes.md
+notes: docs/paper_notes.md
 rows:
   single: [0]
   linear: [0, 1, 2]
