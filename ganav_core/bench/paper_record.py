@@ -10,7 +10,6 @@ the plan's is not used (the report names it as missing and says why).
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import platform
 import time
@@ -40,26 +39,18 @@ def set_spec(plan: PaperPlan, set_name: str, max_images) -> dict:
 
 
 def sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+    from ..inference import file_digest
+
+    return file_digest(path, length=64)
 
 
 def training_curve(metrics_path: Path) -> dict:
     """Loss every CURVE_EVERY iterations (and the last), each validation, and the training time."""
-    loss, val = [], []
-    if metrics_path.is_file():
-        for line in metrics_path.read_text().splitlines():
-            try:
-                entry = json.loads(line)
-            except ValueError:
-                continue
-            if entry.get("kind") == "train":
-                loss.append([entry["iter"], round(entry["loss"], 4), entry.get("s_per_iter")])
-            elif entry.get("kind") == "val":
-                val.append({"iter": entry["iter"], "mIoU": entry.get("mIoU")})
+    from ..train.curves import MetricsLog
+
+    entries = MetricsLog(metrics_path).read()
+    loss = [[e["iter"], round(e["loss"], 4), e.get("s_per_iter")] for e in entries if e.get("kind") == "train"]
+    val = [{"iter": e["iter"], "mIoU": e.get("mIoU")} for e in entries if e.get("kind") == "val"]
     kept = [p for i, p in enumerate(loss) if p[0] % CURVE_EVERY == 0 or i == len(loss) - 1]
     # s_per_iter is measured over each logging window: the time is their sum over the windows.
     previous, total = 0, 0.0
