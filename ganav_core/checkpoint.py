@@ -42,11 +42,19 @@ def save_checkpoint(path: str | Path, model: Segmentor, meta: dict[str, Any] | N
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     state = {}
+    fp16_max = torch.finfo(torch.float16).max
     for name, tensor in model.state_dict().items():
         if not include_aux and name.startswith("aux_heads."):
             continue
         tensor = tensor.detach().cpu()
-        state[name] = tensor.half() if half and tensor.is_floating_point() else tensor.clone()
+        if not tensor.is_floating_point() or tensor.numel() == 0:
+            state[name] = tensor.clone()
+            continue
+        if not torch.isfinite(tensor).all():
+            raise GanavError(f"{path}: not written: {name} holds non-finite values (the weights diverged)")
+        # A tensor beyond fp16's range stays fp32: fp16 would turn it into inf and the model into NaN.
+        fits_half = tensor.abs().max().item() <= fp16_max
+        state[name] = tensor.half() if half and fits_half else tensor.clone()
     cfg = model.cfg if include_aux else load_config(ModelConfig, {**config_to_dict(model.cfg), "aux_heads": False})
     payload = {"format": FORMAT, "version": VERSION, "model": config_to_dict(cfg), "state_dict": state,
                "meta": meta or {}}

@@ -132,3 +132,65 @@ def test_recipes_load_and_bad_keys_are_named(tmp_path):
     bad.write_text("name: x\nmodel: {variant: ganav-r16}\n")
     with pytest.raises(ConfigError, match=r"data\.root: required"):
         load_train_config(bad)
+
+
+def _first_step(tmp_path, monkeypatch, clip):
+    """One SGD step (no warm-up, so lr is the base lr): initial weights, updated weights, the log record."""
+    import ganav_core.train.trainer as trainer
+
+    initial = {}
+    real_build = trainer.build_model
+
+    def build_and_keep(cfg):
+        model = real_build(cfg)
+        initial.update({k: p.detach().clone() for k, p in model.named_parameters()})
+        return model
+
+    monkeypatch.setattr(trainer, "build_model", build_and_keep)
+    cfg = _tiny(tmp_path, iterations=1, optim={"warmup_iters": 0, "momentum": 0.0, "grad_clip_norm": clip},
+                data={"val_split": None})
+    model = train(cfg, progress=False, log=lambda *_: None).model
+    record = json.loads((tmp_path / "run" / "metrics.jsonl").read_text().splitlines()[0])
+    return initial, dict(model.named_parameters()), record, cfg.optim
+
+
+def _applied_gradient_norm(initial, updated, optim):
+    """||g|| of the gradient SGD applied: w1 = w0 - lr (g + wd w0)."""
+    squares = sum(((initial[k] - p.detach()) / optim.lr - optim.weight_decay * initial[k]).double().pow(2).sum()
+                  for k, p in updated.items())
+    return float(squares) ** 0.5
+
+
+def test_logged_gradient_norm_is_the_applied_one_and_clipping_caps_it(tmp_path, monkeypatch):
+    initial, updated, record, optim = _first_step(tmp_path / "free", monkeypatch, None)
+    free_norm = record["grad_norm_max"]
+    assert record["clipped_steps"] == 0 and free_norm > 0.5
+    assert _applied_gradient_norm(initial, updated, optim) == pytest.approx(free_norm, rel=1e-3)
+    cap = free_norm / 4
+    initial, updated, record, optim = _first_step(tmp_path / "clipped", monkeypatch, cap)
+    assert record["clipped_steps"] == 1 and record["grad_norm_max"] == pytest.approx(free_norm, rel=1e-5)
+    assert _applied_gradient_norm(initial, updated, optim) == pytest.approx(cap, rel=1e-3)
+
+
+def test_half_checkpoint_keeps_what_fp16_cannot_hold_and_refuses_nan(tmp_path):
+    from ganav_core.checkpoint import save_checkpoint
+    from ganav_core.model import build_model
+
+    model = build_model(variant="ganav-r32", aux_heads=False).eval()
+    with torch.no_grad():  # what a run whose patch-embedding bias ran away left (2e5 > fp16's 65504)
+        model.backbone.stages[0].patch_embed.proj.bias[0] = 2.0e5
+    image = torch.randn(1, 3, 64, 64)
+    with torch.no_grad():
+        expected = model(image)
+    ck = load_checkpoint(save_checkpoint(tmp_path / "half.pt", model, half=True))
+    assert ck.state_dict["backbone.stages.0.patch_embed.proj.bias"].dtype == torch.float32
+    assert ck.state_dict["decode_head.classifier.weight"].dtype == torch.float16
+    with torch.no_grad():
+        restored = ck.build()(image)
+    assert torch.isfinite(restored).all()
+    assert torch.allclose(restored, expected, atol=0.05 * expected.abs().max().item())
+    with torch.no_grad():
+        model.decode_head.classifier.weight[0, 0] = float("nan")
+    with pytest.raises(GanavError, match=r"decode_head\.classifier\.weight holds non-finite"):
+        save_checkpoint(tmp_path / "nan.pt", model, half=True)
+    assert not (tmp_path / "nan.pt").exists()

@@ -35,6 +35,10 @@ class OptimConfig:
     min_lr: float = field(default=1e-4, metadata={"min": 0.0})
     warmup_iters: int = field(default=1500, metadata={"min": 0})
     warmup_ratio: float = field(default=1e-6, metadata={"min": 0.0, "max": 1.0})
+    # Clip the gradient's global L2 norm to this (None: no clipping, the reference configs). From random
+    # weights, a first batch with zero-padded crops can send a gradient of ~1e7 through the patch
+    # embedding's LayerNorm (constant tokens have zero variance), which the momentum then carries on.
+    grad_clip_norm: float | None = field(default=None, metadata={"min": 1e-6})
 
 
 @dataclass(frozen=True)

@@ -166,6 +166,7 @@ def _train(cfg: TrainConfig, resume: bool, ddp: _Distributed, device: torch.devi
         bar = tqdm(total=cfg.iterations, initial=start, desc=cfg.name, unit="it", dynamic_ncols=True)
     last_val: dict = {}
     window_start, window_loss, window_parts, window_n = time.perf_counter(), 0.0, {}, 0
+    window_grad_max, window_clipped = 0.0, 0
     for iteration in range(start, cfg.iterations):
         try:
             images, labels = next(batches)
@@ -185,10 +186,18 @@ def _train(cfg: TrainConfig, resume: bool, ddp: _Distributed, device: torch.devi
             raise GanavError(f"training diverged at iteration {iteration + 1} (loss {loss.item()}); lower optim.lr")
         optimizer.zero_grad(set_to_none=True)
         scaler.scale(loss).backward()
-        scaler.step(optimizer)
+        scaler.unscale_(optimizer)  # the norm below is of the true gradient (a no-op without AMP)
+        clip = cfg.optim.grad_clip_norm
+        grad_norm = torch.nn.utils.clip_grad_norm_(model.parameters(), clip if clip is not None else math.inf).item()
+        if not use_amp and not math.isfinite(grad_norm):
+            raise GanavError(f"training diverged at iteration {iteration + 1} (gradient norm {grad_norm}); "
+                             "lower optim.lr or set optim.grad_clip_norm")
+        scaler.step(optimizer)  # skips the step when AMP's scaled gradient overflowed
         scaler.update()
         window_loss += loss.item()
         window_n += 1
+        window_grad_max = max(window_grad_max, grad_norm)
+        window_clipped += int(clip is not None and grad_norm > clip)
         for k, v in parts.items():
             window_parts[k] = window_parts.get(k, 0.0) + v
         done = iteration + 1
@@ -199,8 +208,10 @@ def _train(cfg: TrainConfig, resume: bool, ddp: _Distributed, device: torch.devi
             seconds = (time.perf_counter() - window_start) / window_n
             metrics_log.write({"kind": "train", "iter": done, "epoch": epoch, "lr": lr, "loss": window_loss / window_n,
                                "loss_parts": {k: v / window_n for k, v in window_parts.items()},
+                               "grad_norm_max": window_grad_max, "clipped_steps": window_clipped,
                                "s_per_iter": seconds, "eta_s": seconds * (cfg.iterations - done)})
             window_start, window_loss, window_parts, window_n = time.perf_counter(), 0.0, {}, 0
+            window_grad_max, window_clipped = 0.0, 0
         if val_set is not None and (done % cfg.val_interval == 0 or done == cfg.iterations):
             result = evaluate_model(model, val_set, cfg.data.transform, device, cfg.data.val_max_images)
             last_val = result.to_dict(grouping.group_names)
