@@ -1,7 +1,7 @@
 # The paper's comparisons (Guan et al., RA-L 2022) on the synthetic worlds. Every row trains with one
 # recipe, the shipped checkpoint's stage 1 on training worlds with wide looks (grouping rugd_6_sim,
-# 192 x 256 crops, batch 8, lr 0.02, 2000 iterations, images rescaled around 320 x 240; see the
-# recipe for the data commands); only the network, or the GA loss, differs.
+# 192 x 256 crops, batch 8, lr 0.02, gradient norm clipped at 35, 2000 iterations, images rescaled
+# around 320 x 240; see the recipe for the data commands); only the network, or the GA loss, differs.
 # rows: row -> seeds (the row names are fixed: see `ganav bench paper --help`). Three seeds where the
 # paper's central claims rest (linear fusion, GA-Nav-r16, SegFormer-B0), one elsewhere.
 # About 25-40 minutes per run on one core of a 2-core CPU (r8 longer; two runs side by side): the

@@ -21,7 +21,12 @@ data:
     crop_size_hw: [192, 256]
     cat_max_ratio: 0.75
     test_scale_wh: [320, 240]
-optim: {lr: 0.02, momentum: 0.9, weight_decay: 0.0005, power: 0.9, min_lr: 0.0001, warmup_iters: 100}
+# The gradient's norm is clipped at 35: from random weights, GA-Nav-r16's seed 1 drew a first gradient
+# of norm 3.3e7 (nearly all of it on the patch embedding's bias), which the momentum carried into a bias
+# of 2e5 that no later step undid; the run predicted one class. Healthy steps stay below ~15 after the
+# first few (the log's grad_norm_max).
+optim: {lr: 0.02, momentum: 0.9, weight_decay: 0.0005, power: 0.9, min_lr: 0.0001, warmup_iters: 100,
+        grad_clip_norm: 35.0}
 loss: {main_weight: 1.0, aux_weight: 0.4, ga_weight: 1.0}
 iterations: 2000
 batch_size: 8
