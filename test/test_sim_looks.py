@@ -9,7 +9,7 @@ import pytest
 from ganav_core.errors import GanavError
 from ganav_core.sim.appearance import random_look
 from ganav_core.sim.dataset import MANIFEST, render_frames, write_dataset
-from ganav_core.sim.looks import wide_look_changes
+from ganav_core.sim.looks import _STANDARD_ZENITH, wide_look_changes
 from ganav_core.sim.shift import SHIFT_KINDS, shifted_look
 
 FRAME_ARGS = dict(n=4, seed=3, scenarios=("walkway",), width=64, height=48, frames_per_world=4)
@@ -56,6 +56,10 @@ def test_wide_looks_reach_past_the_standard_ranges(standard, wide):
         assert (values < low_past).sum() > 10 and (values > high_past).sum() > 10, field
     elevations = np.array([_elevation_deg(w) for w in wide])
     assert (elevations < 25).sum() > 10 and (elevations > 65).sum() > 10
+    # Skies darker than any standard one (whose zenith is the standard blue x0.85-1.1): about a quarter,
+    # down to the dark blue of a real photo's sky (scikit-image's rocket: zenith about 0.09, 0.14, 0.24).
+    zenith_brightness = np.array([np.sum(w["sky_zenith"]) for w in wide]) / np.sum(_STANDARD_ZENITH)
+    assert 0.15 < (zenith_brightness < 0.8).mean() < 0.35 and zenith_brightness.min() < 0.45
     tints = np.array([np.abs(w["class_tint"] - 1.0).max() for w in wide])
     assert (tints > 0.16).all()  # every wide world has some class tinted past the standard +-16 %
 

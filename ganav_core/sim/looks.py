@@ -6,7 +6,9 @@ ranges (`shift.py`), so that set keeps measuring looks no training frame has.
     sun          25-65 deg up, warmth -.06-.08  20-75 deg up, warmth -.09-.11    5-20 deg, warmth .12-.25
     ambient      0.35-0.5                       0.3-0.62                         overcast 0.7-0.9
     sky          one blue gradient x0.85-1.1    pale to saturated blue, hue      grey, white, sunset,
-                                                +-0.06, brightness x0.8-1.15     deep blue
+                                                +-0.06, brightness x0.8-1.15;    deep (saturated) blue
+                                                a quarter dark: the standard
+                                                blue x0.35-0.8, horizon x0.59-0.89
     clouds       10-70 %                        5-78 %                           80-100 % or none
     haze         90-300 m                       65-400 m                         15-60 m
     exposure     0.9-1.1                        0.83-1.2                         0.55-0.8, 1.25-1.6
@@ -51,10 +53,19 @@ def wide_look_changes(rng: np.random.Generator, sun_azimuth: float) -> dict:
     horizon = (_STANDARD_HORIZON + 0.5 * hue) * rng.uniform(0.85, 1.08)
     haze = horizon * rng.uniform(0.92, 1.02)  # distant ground fades into the horizon, as in training
     tint = 1.0 + rng.uniform(-0.12, 0.12, (256, 3)) + rng.uniform(-0.06, 0.06, (256, 1))
-    return dict(sun_direction=sun, sun_colour=(1.0 + warmth, 1.0, 1.0 - warmth), ambient=float(rng.uniform(0.3, 0.62)),
+    ambient, haze_distance = float(rng.uniform(0.3, 0.62)), float(rng.uniform(65.0, 400.0))
+    cloud_cover, exposure = float(rng.uniform(0.05, 0.78)), float(rng.uniform(0.83, 1.2))
+    # A quarter of the skies are dark (a deep, polarised-looking blue over a ground exposed as usual):
+    # without them the only dark blue in any training frame is water, and a real photo's dark sky is
+    # called water. Drawn last, so the other worlds keep the looks they had before dark skies.
+    if rng.uniform() < 0.25:
+        darkness = rng.uniform(0.35, 0.8)
+        # The standard blue darkened: a saturated one as dark would be the shifted set's deep blue.
+        zenith = (_STANDARD_ZENITH + hue) * darkness
+        horizon, haze = horizon * math.sqrt(darkness), haze * math.sqrt(darkness)
+    return dict(sun_direction=sun, sun_colour=(1.0 + warmth, 1.0, 1.0 - warmth), ambient=ambient,
                 sky_horizon=_clipped(horizon), sky_zenith=_clipped(zenith), haze_colour=_clipped(haze),
-                haze_distance=float(rng.uniform(65.0, 400.0)), cloud_cover=float(rng.uniform(0.05, 0.78)),
-                exposure=float(rng.uniform(0.83, 1.2)), class_tint=tint)
+                haze_distance=haze_distance, cloud_cover=cloud_cover, exposure=exposure, class_tint=tint)
 
 
 def widen(world: World, rng: np.random.Generator) -> World:
