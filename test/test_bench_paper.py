@@ -176,3 +176,28 @@ def test_records_let_a_fresh_clone_report_runs_trained_elsewhere_and_only_for_th
     assert set(c["rows"]) == {"linear"}
     assert c["missing"][0]["row"] == "r32" and "trained with a different recipe" in c["missing"][0]["why"]
     assert "r32 seed 0: its record is not used" in fresh.read_text()
+
+
+def test_a_record_trained_on_a_folder_made_again_since_is_not_used(tmp_path, capsys):
+    from ganav_core.sim.dataset import MANIFEST
+
+    results = tmp_path / "results"
+    plan_path = _plan(tmp_path, {"r32": [0]}, results_dir=str(results))
+    manifest = tmp_path / "rugd" / MANIFEST  # the training folder, as `ganav sim dataset` leaves it
+    manifest.write_text(json.dumps({"recipe": {"n": 3, "looks": "wide", "looks_version": 2}}))
+    assert main(["bench", "paper", "train", "--plan", str(plan_path), "--workers", "0"]) == 0
+    record = json.loads((results / "r32_seed0.json").read_text())
+    assert record["training_data"]["root"]["made_with"] == {"n": 3, "looks": "wide", "looks_version": 2}
+    import shutil
+
+    shutil.rmtree(tmp_path / "runs")
+    args = ["bench", "paper", "report", "--plan", str(plan_path), "--out", str(tmp_path / "t.md"),
+            "--rounds", "0", "--workers", "0"]
+    assert main(args) == 0
+    assert json.loads((tmp_path / "t.json").read_text())["missing"] == []
+    manifest.write_text(json.dumps({"recipe": {"n": 3, "looks": "wide", "looks_version": 3}}))
+    assert main(args) == 2  # every run trained on the old folder: nothing left to report
+    assert "that folder now holds" in capsys.readouterr().err
+    manifest.unlink()  # a folder without a manifest (a real dataset) cannot tell: the record stands
+    assert main(args) == 0
+    assert json.loads((tmp_path / "t.json").read_text())["missing"] == []

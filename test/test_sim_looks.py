@@ -9,7 +9,7 @@ import pytest
 from ganav_core.errors import GanavError
 from ganav_core.sim.appearance import random_look
 from ganav_core.sim.dataset import MANIFEST, render_frames, write_dataset
-from ganav_core.sim.looks import _STANDARD_ZENITH, wide_look_changes
+from ganav_core.sim.looks import _STANDARD_ZENITH, WIDE_LOOKS_VERSION, wide_look_changes
 from ganav_core.sim.shift import SHIFT_KINDS, shifted_look
 
 FRAME_ARGS = dict(n=4, seed=3, scenarios=("walkway",), width=64, height=48, frames_per_world=4)
@@ -89,7 +89,8 @@ def test_wide_looks_stay_clear_of_every_shifted_range(wide, shifted):
 
 def test_the_manifest_records_wide_looks_and_a_bad_value_names_the_choices(tmp_path):
     write_dataset(tmp_path / "wide", n=2, seed=3, scenarios=("walkway",), width=32, height=24, looks="wide")
-    assert json.loads((tmp_path / "wide" / MANIFEST).read_text())["recipe"]["looks"] == "wide"
+    recipe = json.loads((tmp_path / "wide" / MANIFEST).read_text())["recipe"]
+    assert recipe["looks"] == "wide" and recipe["looks_version"] == WIDE_LOOKS_VERSION == 2
     write_dataset(tmp_path / "standard", n=2, seed=3, scenarios=("walkway",), width=32, height=24)
     assert "looks" not in json.loads((tmp_path / "standard" / MANIFEST).read_text())["recipe"]
     with pytest.raises(GanavError, match="--looks 'bright': choose from standard, wide"):

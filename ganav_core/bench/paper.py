@@ -207,8 +207,10 @@ def build_report(plan: PaperPlan, rows=None, seeds=None, max_images=None, worker
                                                 "runs": {}})
         entry["runs"][seed] = run
     if not report["rows"]:
+        refused = next((m["why"] for m in report["missing"] if m.get("why")), None)
         raise GanavError(f"{plan.path}: no trained run to report; train first: "
-                         f"ganav bench paper train --plan {plan.path}")
+                         f"ganav bench paper train --plan {plan.path}"
+                         + (f" (records not used, for example {refused})" if refused else ""))
     for entry in report["rows"].values():
         entry["summary"] = {name: _aggregate(entry["runs"], name) for name in plan.test_sets}
         entry["rocket_summary"] = {g: spread([r["rocket"][g] for r in entry["runs"].values()])

@@ -6,7 +6,8 @@ also writes one small JSON per run there: the run's full recipe, its training cu
 held-out set and its rocket-photo shares. `ganav bench paper report` tabulates a run from its
 record when the checkpoint is not on this machine, so a plan can be trained over several sessions
 or machines and its table regenerated anywhere; a record whose recipe or held-out set differs from
-the plan's is not used (the report names it as missing and says why).
+the plan's is not used (the report names it as missing and says why), and neither is one trained
+on a synthetic folder that has been made again with another recipe since (its manifest differs).
 """
 from __future__ import annotations
 
@@ -60,6 +61,24 @@ def training_curve(metrics_path: Path) -> dict:
     return {"loss": [p[:2] for p in kept], "val": val, "train_seconds": round(total, 1)}
 
 
+def training_data(recipe: dict) -> dict:
+    """The training (and validation) folders of a recipe with the recipe each synthetic one was made
+    with (its `ganav sim dataset` manifest; None for a folder without one, such as a real dataset)."""
+    from ..sim.dataset import MANIFEST
+
+    data = recipe.get("data") or {}
+    found = {}
+    for key in ("root", "val_root"):
+        if data.get(key):
+            manifest = Path(data[key]) / MANIFEST
+            try:
+                made = json.loads(manifest.read_text()).get("recipe") if manifest.is_file() else None
+            except ValueError:
+                made = None
+            found[key] = {"path": data[key], "made_with": made}
+    return found
+
+
 def write_record(plan: PaperPlan, row: str, seed: int, sets: dict, rocket: dict, max_images) -> Path | None:
     """Record a scored run (no-op for a plan without results_dir); returns the file written."""
     path = record_path(plan, row, seed)
@@ -75,6 +94,8 @@ def write_record(plan: PaperPlan, row: str, seed: int, sets: dict, rocket: dict,
         "checkpoint_sha256": sha256(final), "recorded_utc": time.strftime("%Y-%m-%d %H:%M", time.gmtime()),
         "machine": {"cpu": cpu_model(), "cores": usable_cores(), "python": platform.python_version()},
         "training": training_curve(final.parent / "metrics.jsonl"),
+        # Recorded right after training: the folders then are the ones trained on.
+        "training_data": training_data(recipe or {}),
         "sets": {name: {"spec": set_spec(plan, name, max_images), "result": result} for name, result in sets.items()},
         "rocket": rocket,
     }
@@ -97,6 +118,14 @@ def load_record(plan: PaperPlan, row: str, seed: int, max_images) -> tuple[dict 
         return None, f"{path}: record version {record.get('version')!r}, this code reads {RECORD_VERSION}"
     if record.get("recipe") != recipe_of(plan, row, seed):
         return None, f"{path}: trained with a different recipe than the plan's"
+    # A folder regenerated with other looks keeps its path: a record made on the old one is not
+    # the run this folder would train (a record without the entry, or a folder absent here: unknown).
+    here = training_data(record["recipe"])
+    for key, then in (record.get("training_data") or {}).items():
+        now = here.get(key, {}).get("made_with")
+        if now is not None and then.get("made_with") != now:
+            return None, (f"{path}: trained on {then.get('path')} as made with {then.get('made_with')}; "
+                          f"that folder now holds {now}")
     for name in plan.test_sets:
         if record.get("sets", {}).get(name, {}).get("spec") != set_spec(plan, name, max_images):
             return None, f"{path}: not scored on the plan's {name} set (or with another --max-images)"

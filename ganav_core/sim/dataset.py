@@ -31,7 +31,7 @@ import numpy as np
 from ..errors import GanavError
 from ..robots import CameraMount, CameraSpec, load_robot
 from .camera import CameraRenderer
-from .looks import LOOKS, widen
+from .looks import LOOKS, WIDE_LOOKS_VERSION, widen
 from .preview import colour_labels
 from .robot import footprint_samples, terrain_attitude
 from .scenarios import SCENARIOS, make_world
@@ -166,7 +166,7 @@ def write_dataset(out: str | Path, n: int, seed: int, scenarios=SCENARIOS, width
         recipe["shift"] = list(kinds)
     _check_looks(looks)
     if looks != "standard":
-        recipe["looks"] = looks
+        recipe["looks"], recipe["looks_version"] = looks, WIDE_LOOKS_VERSION
     if _check_out(out, recipe):
         return DatasetReport(out=out, skipped=True)
     tmp = out.parent / f".{out.name}.partial-{os.getpid()}"

@@ -27,6 +27,9 @@ import numpy as np
 from .world import World
 
 LOOKS = ("standard", "wide")
+# Written into a wide folder's recipe, so a folder made before a change of these looks is told apart
+# (1: the first wide looks; 2: a quarter of the skies dark).
+WIDE_LOOKS_VERSION = 2
 
 # Zenith colours between which a wide sky's zenith is mixed: pale, the standard blue, saturated.
 _PALE_ZENITH = np.array([0.50, 0.62, 0.84])
