@@ -119,7 +119,7 @@ def record_runs(plan: PaperPlan, rows, seeds, max_images, workers, device, log=p
 
 
 def rocket_shares(checkpoint: Path) -> dict:
-    """Share of scikit-image's `rocket` photo (a launch pad under a clear blue sky) given each group."""
+    """Share of scikit-image's `rocket` photo (a launch pad under a clear, dark blue sky) given each group."""
     import numpy as np
     from skimage import data
 
@@ -323,8 +323,8 @@ def render_markdown(report: dict) -> str:
                          f"{f['img_per_s']:.1f} | {mib} | " + " | ".join(str(v) for v in paper) + " |")
         lines.append("")
     lines += ["## A real photo", "",
-              "Share of scikit-image's `rocket` (a launch pad under a clear blue sky, 640 x 427) each run gives "
-              "each group (%): outside every training world, it shows what a sky never seen in training becomes.",
+              "Share of scikit-image's `rocket` (a launch pad under a clear, dark blue sky, 640 x 427) each run gives "
+              "each group (%): outside every training world, it shows what a real sky becomes.",
               ""]
     groups = list(next(iter(rows.values()))["rocket_summary"])
     lines += ["| row | " + " | ".join(groups) + " |", "|---|" + "---|" * len(groups)]
