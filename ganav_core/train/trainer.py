@@ -196,7 +196,8 @@ def _train(cfg: TrainConfig, resume: bool, ddp: _Distributed, device: torch.devi
         scaler.update()
         window_loss += loss.item()
         window_n += 1
-        window_grad_max = max(window_grad_max, grad_norm)
+        if math.isfinite(grad_norm):  # AMP's overflowed (skipped) steps are not the gradient's size
+            window_grad_max = max(window_grad_max, grad_norm)
         window_clipped += int(clip is not None and grad_norm > clip)
         for k, v in parts.items():
             window_parts[k] = window_parts.get(k, 0.0) + v
