@@ -64,19 +64,11 @@ def training_curve(metrics_path: Path) -> dict:
 def training_data(recipe: dict) -> dict:
     """The training (and validation) folders of a recipe with the recipe each synthetic one was made
     with (its `ganav sim dataset` manifest; None for a folder without one, such as a real dataset)."""
-    from ..sim.dataset import MANIFEST
+    from ..sim.dataset import made_with
 
     data = recipe.get("data") or {}
-    found = {}
-    for key in ("root", "val_root"):
-        if data.get(key):
-            manifest = Path(data[key]) / MANIFEST
-            try:
-                made = json.loads(manifest.read_text()).get("recipe") if manifest.is_file() else None
-            except ValueError:
-                made = None
-            found[key] = {"path": data[key], "made_with": made}
-    return found
+    return {key: {"path": data[key], "made_with": made_with(data[key])}
+            for key in ("root", "val_root") if data.get(key)}
 
 
 def write_record(plan: PaperPlan, row: str, seed: int, sets: dict, rocket: dict, max_images) -> Path | None:

@@ -79,19 +79,25 @@ def _pick_pose(world: World, rng: np.random.Generator, half_x: float, half_y: fl
                          world.start.yaw), base_height)
 
 
+def made_with(folder: str | Path) -> dict | None:
+    """The recipe a `ganav sim dataset` folder was made with (its manifest's); None without a readable one."""
+    manifest = Path(folder) / MANIFEST
+    if not manifest.is_file():
+        return None
+    try:
+        return json.loads(manifest.read_text()).get("recipe")
+    except ValueError:
+        return None
+
+
 def _check_out(out: Path, recipe: dict) -> bool:
     if out.exists() and not out.is_dir():
         raise GanavError(f"--out {out} is a file, not a folder")
     if not out.exists() or not any(out.iterdir()):
         return False
-    manifest = out / MANIFEST
-    if not manifest.is_file():
+    if not (out / MANIFEST).is_file():
         raise GanavError(f"--out {out} is not empty and holds no synthetic dataset; choose a new folder")
-    try:
-        made = json.loads(manifest.read_text()).get("recipe")
-    except ValueError:
-        made = None
-    if made != recipe:
+    if made_with(out) != recipe:
         raise GanavError(f"--out {out} already holds a different dataset; choose a new folder or remove it")
     return True
 
