@@ -108,6 +108,11 @@ class CostmapConfig:
     # Below the step limit, height above the ground counts only for bumps up to twice this wide:
     # a wider raised surface (a graded walkway) costs only its edges. Clipped at obstacle_radius.
     bump_radius: float = field(default=0.4, metadata={"min": 0.0, "max": 5.0})  # m
+    # Obstacle hysteresis: a narrow obstacle once read at the obstacle height limit stays lethal
+    # while it reads at least this share of the limit, and its flank reading that share is lethal
+    # out to obstacle_grow_radius from its tall cells; 1 turns both off.
+    obstacle_hold_fraction: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
+    obstacle_grow_radius: float = field(default=0.3, metadata={"min": 0.0, "max": 2.0})  # m
     # Height ranges within one cell up to this are LiDAR noise, not a step (m).
     height_noise: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0})
     decay_time: float = field(default=30.0, metadata={"min": 0.0})  # s; older cells are dropped; 0 keeps all

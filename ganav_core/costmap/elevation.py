@@ -151,6 +151,9 @@ class TerrainTerms:
     step: np.ndarray
     roughness: np.ndarray
     cost: np.ndarray
+    # Cells read at or above the obstacle height limit, or held there (`terrain_terms`' `held`):
+    # the next update's `held`. None where the caller asked for no hold.
+    obstacle_core: np.ndarray | None = None
 
 
 def _box(array: np.ndarray, radius: int) -> np.ndarray:
@@ -161,14 +164,23 @@ def _box(array: np.ndarray, radius: int) -> np.ndarray:
 
 def terrain_terms(count: np.ndarray, mean: np.ndarray, m2: np.ndarray, zmin: np.ndarray, zmax: np.ndarray,
                   known: np.ndarray, resolution: float, costs: TerrainCosts, radius: int = 1,
-                  obstacle_radius: int = 4, height_noise: float = 0.02, bump_radius: int | None = None
+                  obstacle_radius: int = 4, height_noise: float = 0.02, bump_radius: int | None = None,
+                  held: np.ndarray | None = None, hold_fraction: float = 1.0, grow_cells: int = 0
                   ) -> TerrainTerms:
     """Slope, step, roughness and cost of every cell from its height statistics (radii in cells;
-    `bump_radius` None: the obstacle radius, whose top-hat then counts below the step limit too)."""
+    `bump_radius` None: the obstacle radius, whose top-hat then counts below the step limit too).
+
+    Obstacle hysteresis (`hold_fraction` < 1): the cells of a narrow obstacle that read at least the
+    obstacle height limit above the ground (the core), and the cells of `held` (the last update's
+    core) that still read `hold_fraction` of it, are lethal, and so is the obstacle's flank out to
+    `grow_cells` from them while it reads that fraction too. An estimate of a rock's height wavers by
+    centimetres from scan to scan as the ground round it comes in and out of the LiDAR's shadow:
+    once seen tall it stays lethal unless it is seen clearly lower, and its flank, read lower than its
+    top, counts with it."""
     bump_radius = obstacle_radius if bump_radius is None else min(bump_radius, obstacle_radius)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # empty windows: masked by `known`
         return _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius, obstacle_radius,
-                              height_noise, bump_radius)
+                              height_noise, bump_radius, held, hold_fraction, grow_cells)
 
 
 class _Neighbourhoods:
@@ -236,7 +248,7 @@ def _robust_fit(near: _Neighbourhoods, wide: _Neighbourhoods, resolution: float,
 
 
 def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius, obstacle_radius,
-                   height_noise, bump_radius) -> TerrainTerms:
+                   height_noise, bump_radius, held=None, hold_fraction=1.0, grow_cells=0) -> TerrainTerms:
     # Heights about a reference keep float32 exact enough (odom z can be far from 0).
     reference = float(mean[known].mean()) if known.any() else 0.0
     m = np.where(known, mean - reference, 0.0).astype(np.float32)
@@ -270,10 +282,29 @@ def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius
     else:
         below = np.maximum(wheel, rise)
     # What the chassis cannot clear is lethal even below the step a wheel climbs.
-    tall = rise >= costs.obstacle_critical_m
+    core = rise >= costs.obstacle_critical_m
+    tall = core
+    if hold_fraction < 1.0 and obstacle_radius > 0:
+        weak = known & (rise >= hold_fraction * costs.obstacle_critical_m)
+        if held is not None:
+            core = core | (held & weak)
+        tall = _grow_within(core, weak, grow_cells)
     step = np.where(tall, np.maximum(wheel, rise), below)
     cost = terrain_cost(slope, step, roughness, known, costs, lethal=tall)
-    return TerrainTerms(slope.astype(np.float32), step, roughness.astype(np.float32), cost)
+    return TerrainTerms(slope.astype(np.float32), step, roughness.astype(np.float32), cost,
+                        core if hold_fraction < 1.0 else None)
+
+
+def _grow_within(seed: np.ndarray, within: np.ndarray, steps: int) -> np.ndarray:
+    """`seed` grown `steps` cells (8-connected) through the cells of `within` only."""
+    if steps <= 0 or not seed.any():
+        return seed
+    kernel = np.ones((3, 3), np.uint8)
+    grown = seed.astype(np.uint8)
+    allowed = (within | seed).astype(np.uint8)
+    for _ in range(steps):  # a few whole-grid dilations, not a loop over cells
+        grown = cv2.dilate(grown, kernel) & allowed
+    return grown.astype(bool)
 
 
 def _gentlest_neighbour(a: np.ndarray, b: np.ndarray, known: np.ndarray):

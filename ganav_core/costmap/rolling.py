@@ -115,6 +115,7 @@ class Costmap:
         self.window.add_layer("semantic_stamp", np.float64, -np.inf)
         for name, (dtype, fill) in ElevationStats.LAYERS.items():
             self.window.add_layer(name, dtype, fill)
+        self.window.add_layer("obstacle_core", np.bool_, False)  # narrow obstacles held lethal (hysteresis)
         self.keep_radius = keep_radius(config, self.robot)
         self._keep = (disc_round_centre(config.cells, config.cells, config.resolution, self.keep_radius)
                       if self.keep_radius > 0 else np.zeros((config.cells, config.cells), bool))
@@ -175,6 +176,7 @@ class Costmap:
             for name, (_, fill) in ElevationStats.LAYERS.items():
                 if name != "elevation_stamp":
                     w[name][cells] = fill
+            w["obstacle_core"][cells] = False
             self._terms = None
 
     def kept_radius(self, radius: float) -> float:
@@ -284,12 +286,15 @@ class Costmap:
     def elevation_terms(self) -> TerrainTerms:
         """Slope, step, roughness and elevation cost of the window (cached until the next scan)."""
         if self._terms is None:
-            w = self.window
+            w, c = self.window, self.config
             self._terms = terrain_terms(w["count"], w["mean"], w["m2"], w["zmin"], w["zmax"], w["count"] > 0,
-                                        self.config.resolution, self.terrain, self.config.neighbourhood,
-                                        int(round(self.config.obstacle_radius / self.config.resolution)),
-                                        self.config.height_noise,
-                                        int(round(self.config.bump_radius / self.config.resolution)))
+                                        c.resolution, self.terrain, c.neighbourhood,
+                                        int(round(c.obstacle_radius / c.resolution)), c.height_noise,
+                                        int(round(c.bump_radius / c.resolution)), held=w["obstacle_core"],
+                                        hold_fraction=c.obstacle_hold_fraction,
+                                        grow_cells=int(round(c.obstacle_grow_radius / c.resolution)))
+            if self._terms.obstacle_core is not None:
+                w["obstacle_core"][...] = self._terms.obstacle_core
         return self._terms
 
     def layer(self, name: str = "fused") -> np.ndarray:

@@ -1,0 +1,103 @@
+"""Obstacle hysteresis: a narrow obstacle once read at the obstacle height limit stays lethal while
+it reads at least `obstacle_hold_fraction` of it, and its flank reading that fraction is lethal out
+to `obstacle_grow_radius` from its tall cells. Exact height grids on flat ground (where a cell's
+height above the opened ground is its height), checked against scipy's binary dilation."""
+import numpy as np
+import pytest
+from scipy import ndimage
+from test_costmap_elevation import cast, footprint_cells
+
+from ganav_core.config import load_config
+from ganav_core.costmap import Costmap, CostmapConfig, TerrainCosts
+from ganav_core.costmap.elevation import terrain_terms
+from ganav_core.errors import ConfigError
+from ganav_core.geometry import base_from_lidar, planar_pose_matrix
+from ganav_core.robots import load_robot, load_robot_section
+
+HUSKY = load_robot("husky")
+TERRAIN = load_robot_section("husky", TerrainCosts, "costmap")  # obstacle limit 0.13 m, step limit 0.15 m
+LIMIT = TERRAIN.obstacle_critical_m
+
+
+def terms(heights, held=None, fraction=0.5, grow=3):
+    """terrain_terms of exact heights (one point per cell, all known, 0.1 m cells, 1.9 m obstacle square)."""
+    ones = np.ones_like(heights)
+    return terrain_terms(ones, heights, np.zeros_like(heights), heights, heights, np.ones(heights.shape, bool),
+                         0.1, TERRAIN, 1, 9, bump_radius=4, held=held, hold_fraction=fraction, grow_cells=grow)
+
+
+def dome(top: float, radius: float = 0.4, size: int = 60) -> np.ndarray:
+    """A rock: the upper half of an ellipsoid `top` high and `radius` m across, mid-grid, 0.1 m cells."""
+    c = (np.arange(size) - size / 2 + 0.5) * 0.1
+    r2 = (c[:, None] ** 2 + c[None, :] ** 2) / radius ** 2
+    return (top * np.sqrt(np.clip(1.0 - r2, 0.0, None))).astype(np.float32)
+
+
+def test_a_rock_is_lethal_over_its_flank_within_the_grow_radius_of_its_tall_top():
+    rock = dome(0.2)
+    lethal = terms(rock).cost == 100
+    core = rock >= LIMIT
+    # Independent: the tall cells grown 3 cells (8-connected) through cells at least half the limit high.
+    expected = ndimage.binary_dilation(core, np.ones((3, 3), bool), iterations=3, mask=rock >= 0.5 * LIMIT)
+    assert core.any() and (expected & ~core).any()  # the flank adds cells
+    assert np.array_equal(lethal, expected)
+    # Without hysteresis only the top, where it reads the limit, is lethal.
+    assert np.array_equal(terms(rock, fraction=1.0).cost == 100, core)
+
+
+def test_the_flank_grows_no_further_than_the_grow_radius():
+    # A tall post 0.2 m across with a low ridge (0.08 m, over half the limit) running 3 m from it.
+    heights = np.zeros((60, 80), np.float32)
+    heights[29:32, 10:40] = 0.08
+    heights[29:32, 8:10] = 0.2
+    lethal = terms(heights).cost == 100
+    assert lethal[29:32, 8:13].all()  # the post and the ridge's first 3 cells
+    assert not lethal[:, 13:].any()  # the rest of the ridge stays what it costs as a bump
+
+
+def test_a_rock_once_seen_tall_stays_lethal_until_it_reads_clearly_lower():
+    seen = terms(dome(0.16))
+    assert (seen.cost == 100).any() and seen.obstacle_core.any()
+    # The next reading puts its top at 0.11 m: under the 0.13 m limit, over half of it.
+    lower = dome(0.11)
+    held = terms(lower, held=seen.obstacle_core)
+    fresh = terms(lower)
+    assert not (fresh.cost == 100).any()  # never seen tall: free
+    assert (held.cost == 100)[seen.obstacle_core].all()  # held
+    assert np.array_equal(held.obstacle_core, seen.obstacle_core & (lower >= 0.5 * LIMIT))
+    # Read at 0.05 m, under half the limit: seen clearly lower, and let go.
+    gone = terms(dome(0.05), held=held.obstacle_core)
+    assert not (gone.cost == 100).any() and not gone.obstacle_core.any()
+
+
+def test_the_costmap_holds_a_narrow_obstacle_that_reads_lower_and_forgets_it_on_a_clear():
+    box = (6.0, 6.3, -0.15, 0.15, 0.4)  # its face, seen from 6 m, reads about 0.28 m: over the 0.13 m limit
+    pose = planar_pose_matrix(0.0, 0.0, 0.0)
+    points = cast(pose @ base_from_lidar(HUSKY.lidar_mount), boxes=[box])
+
+    def scanned(config):
+        costmap = Costmap(config, robot=HUSKY)
+        costmap.update_scan(points, 1_000_000_000, pose)
+        return costmap
+
+    held = scanned(CostmapConfig(robot="husky"))
+    plain = scanned(CostmapConfig(robot="husky", obstacle_hold_fraction=1.0))
+    cells = footprint_cells(held, *box[:4]) & (held.window["count"] > 0)
+    for costmap in (held, plain):
+        assert (costmap.layer("elevation")[cells] == 100).all()
+        # The next estimate reads it at 0.1 m (as when the ground round it comes into view): under the
+        # limit, over half of it.
+        for layer in ("mean", "zmin", "zmax"):
+            costmap.window[layer][cells] = 0.1
+        costmap._terms = None
+    assert (held.layer("elevation")[cells] == 100).all()
+    assert not (plain.layer("elevation")[cells] == 100).any()
+    # A clear forgets the box (6 m away, beyond the Husky's 4.2 m keep radius) and what was held there.
+    held.clear_outside(3.0)
+    assert not held.window["obstacle_core"].any() and not (held.layer("elevation") == 100).any()
+
+
+@pytest.mark.parametrize("key, value", [("obstacle_hold_fraction", 1.5), ("obstacle_grow_radius", -0.1)])
+def test_hysteresis_settings_out_of_range_are_refused_by_name(key, value):
+    with pytest.raises(ConfigError, match=key):
+        load_config(CostmapConfig, {key: value}, "costmap")
