@@ -19,8 +19,6 @@
       neighbourhood: 1             # cells: plane-fit and step radius
       obstacle_radius: 0.9         # m: obstacles up to twice as wide are lethal over their footprint
       bump_radius: 0.4             # m: below the step limit, only bumps up to twice as wide cost their height
-      obstacle_hold_fraction: 0.5  # a narrow obstacle once at the height limit stays lethal while it reads this share (1: off)
-      obstacle_grow_radius: 0.3    # m: its flank reading that share is lethal this far from its tall cells
       height_noise: 0.02           # m: height ranges within one cell up to this are LiDAR noise
       decay_time: 30.0             # s; cells not seen for longer are dropped (0 keeps them)
       # decay_keep_radius: 2.4     # m round the robot where cells never decay nor are cleared (unset: the

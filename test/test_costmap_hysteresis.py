@@ -1,7 +1,10 @@
-"""Obstacle hysteresis: a narrow obstacle once read at the obstacle height limit stays lethal while
-it reads at least `obstacle_hold_fraction` of it, and its flank reading that fraction is lethal out
-to `obstacle_grow_radius` from its tall cells. Exact height grids on flat ground (where a cell's
-height above the opened ground is its height), checked against scipy's binary dilation."""
+"""Obstacle hysteresis (the Husky's robot file turns it on): a narrow obstacle once read at the
+obstacle height limit stays lethal while it reads at least `obstacle_hold_fraction` of it, and its
+flank reading that fraction is lethal out to `obstacle_grow_radius` from its tall cells. Exact
+height grids on flat ground (where a cell's height above the opened ground is its height), checked
+against scipy's binary dilation."""
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy import ndimage
@@ -75,13 +78,14 @@ def test_the_costmap_holds_a_narrow_obstacle_that_reads_lower_and_forgets_it_on_
     pose = planar_pose_matrix(0.0, 0.0, 0.0)
     points = cast(pose @ base_from_lidar(HUSKY.lidar_mount), boxes=[box])
 
-    def scanned(config):
-        costmap = Costmap(config, robot=HUSKY)
+    def scanned(terrain):
+        costmap = Costmap(CostmapConfig(robot="husky"), robot=HUSKY, terrain=terrain)
         costmap.update_scan(points, 1_000_000_000, pose)
         return costmap
 
-    held = scanned(CostmapConfig(robot="husky"))
-    plain = scanned(CostmapConfig(robot="husky", obstacle_hold_fraction=1.0))
+    assert TERRAIN.obstacle_hold_fraction == 0.5
+    held = scanned(TERRAIN)
+    plain = scanned(dataclasses.replace(TERRAIN, obstacle_hold_fraction=1.0))
     cells = footprint_cells(held, *box[:4]) & (held.window["count"] > 0)
     for costmap in (held, plain):
         assert (costmap.layer("elevation")[cells] == 100).all()
@@ -100,4 +104,4 @@ def test_the_costmap_holds_a_narrow_obstacle_that_reads_lower_and_forgets_it_on_
 @pytest.mark.parametrize("key, value", [("obstacle_hold_fraction", 1.5), ("obstacle_grow_radius", -0.1)])
 def test_hysteresis_settings_out_of_range_are_refused_by_name(key, value):
     with pytest.raises(ConfigError, match=key):
-        load_config(CostmapConfig, {key: value}, "costmap")
+        load_config(TerrainCosts, {key: value}, "costmap")

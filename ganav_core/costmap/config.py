@@ -32,6 +32,11 @@ class TerrainCosts:
     # ground under them, e.g. the chassis' ground clearance (the robot cannot straddle what is taller).
     # None: step_critical_m. At most step_critical_m.
     obstacle_height_critical_m: float | None = field(default=None, metadata={"min": 0.01, "max": 2.0})
+    # Obstacle hysteresis: a narrow obstacle once read at the obstacle height limit stays lethal
+    # while it reads at least this share of the limit, and its flank reading that share is lethal
+    # out to obstacle_grow_radius from its tall cells; 1 (the default) turns both off.
+    obstacle_hold_fraction: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
+    obstacle_grow_radius: float = field(default=0.3, metadata={"min": 0.0, "max": 2.0})  # m
     roughness_critical_m: float = field(default=0.05, metadata={"min": 0.001, "max": 1.0})
     slope_weight: float = field(default=0.4, metadata={"min": 0.0})
     step_weight: float = field(default=0.4, metadata={"min": 0.0})
@@ -108,11 +113,6 @@ class CostmapConfig:
     # Below the step limit, height above the ground counts only for bumps up to twice this wide:
     # a wider raised surface (a graded walkway) costs only its edges. Clipped at obstacle_radius.
     bump_radius: float = field(default=0.4, metadata={"min": 0.0, "max": 5.0})  # m
-    # Obstacle hysteresis: a narrow obstacle once read at the obstacle height limit stays lethal
-    # while it reads at least this share of the limit, and its flank reading that share is lethal
-    # out to obstacle_grow_radius from its tall cells; 1 turns both off.
-    obstacle_hold_fraction: float = field(default=0.5, metadata={"min": 0.0, "max": 1.0})
-    obstacle_grow_radius: float = field(default=0.3, metadata={"min": 0.0, "max": 2.0})  # m
     # Height ranges within one cell up to this are LiDAR noise, not a step (m).
     height_noise: float = field(default=0.02, metadata={"min": 0.0, "max": 1.0})
     decay_time: float = field(default=30.0, metadata={"min": 0.0})  # s; older cells are dropped; 0 keeps all

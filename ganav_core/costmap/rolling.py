@@ -291,8 +291,8 @@ class Costmap:
                                         c.resolution, self.terrain, c.neighbourhood,
                                         int(round(c.obstacle_radius / c.resolution)), c.height_noise,
                                         int(round(c.bump_radius / c.resolution)), held=w["obstacle_core"],
-                                        hold_fraction=c.obstacle_hold_fraction,
-                                        grow_cells=int(round(c.obstacle_grow_radius / c.resolution)))
+                                        hold_fraction=self.terrain.obstacle_hold_fraction,
+                                        grow_cells=int(round(self.terrain.obstacle_grow_radius / c.resolution)))
             if self._terms.obstacle_core is not None:
                 w["obstacle_core"][...] = self._terms.obstacle_core
         return self._terms

@@ -111,6 +111,8 @@ costmap:                       # terrain costs for this robot (ganav_core.costma
   slope_critical_rad: 1.0      # the common traversability recipe's value
   step_critical_m: 0.15        # below the 0.165 m wheel radius, above the recipe's 0.12 m
   obstacle_height_critical_m: 0.13   # the ground clearance: a rock or log this tall cannot pass under the chassis
+  obstacle_hold_fraction: 0.5  # once read that tall, lethal while it reads half of it (1: no hysteresis)
+  obstacle_grow_radius: 0.3    # m: its flank at that share is lethal this far from its tall cells
   roughness_critical_m: 0.05
   slope_weight: 0.4
   step_weight: 0.4

@@ -114,6 +114,7 @@ costmap:                       # terrain costs for this robot (ganav_core.costma
   # opening also makes ordinary grass bumps lethal (wider than the chassis, which rides over them),
   # which closed the way in 2 of 10 fresh off-road worlds (docs/navigation.md).
   obstacle_height_critical_m: null
+  obstacle_hold_fraction: 1.0  # no obstacle hysteresis: held at half the 0.08 m limit, grass bumps near obstacles closed the way
   roughness_critical_m: 0.05
   slope_weight: 0.4
   step_weight: 0.4
