@@ -252,6 +252,48 @@ def test_a_canopy_above_the_clearance_is_left_out_and_a_trunk_is_kept():
     assert costmap.layer("elevation")[r, c] == 100  # the trunk is a step
 
 
+def test_a_crown_over_cells_no_ring_reached_the_ground_in_is_left_out():
+    """A 16-beam LiDAR hits the ground in rings: under a crown between two rings no cell has a
+    ground return, so the crown's points are their cells' lowest. The floor is the lowest point
+    within overhead_floor_radius (the rings' ground), so they stay out; a trunk rising from the
+    ground between the rings stays in (1 m, the Husky's setting). With a radius of 0 (each cell's own
+    lowest point, the Jackal's) the crown
+    reads as terrain standing above the rings' ground. The scene lies 1 m below the robot (it looks
+    down a hill), so the ceiling over base_link does not take the crown out either."""
+    rng = np.random.default_rng(11)
+    lidar_T_base = np.linalg.inv(base_from_lidar(JACKAL.lidar_mount))
+    terrain = dataclasses.replace(load_robot_section("jackal", TerrainCosts, "costmap"), overhead_floor_radius=1.0)
+    clearance = terrain.max_point_height_m
+
+    def scan(world):
+        return (lidar_T_base @ np.c_[world, np.ones(len(world))].T).T[:, :3]
+
+    rings = [np.c_[rng.uniform(lo, lo + 0.3, 600), rng.uniform(2.0, 4.0, 600), rng.normal(0.0, 0.005, 600)]
+             for lo in (2.0, 4.2)]  # ground returns in two strips 1.9 m apart
+    crown = np.c_[rng.uniform(2.6, 4.0, 800), rng.uniform(2.4, 3.6, 800),
+                  rng.uniform(clearance + 0.2, clearance + 0.4, 800)]
+    trunk = np.c_[np.full(60, 3.35), np.full(60, 2.15), np.linspace(0.0, 0.9 * clearance, 60)]
+    below = np.array([0.0, 0.0, -1.0])
+    cloud = scan(np.vstack(rings + [crown, trunk]) + below)
+    layers = {}
+    for radius in (terrain.overhead_floor_radius, 0.0):
+        floor_terrain = dataclasses.replace(terrain, overhead_floor_radius=radius)
+        costmap = Costmap(CostmapConfig(), robot=JACKAL, terrain=floor_terrain)
+        costmap.update_scan(cloud, 1, np.eye(4))
+        layers[radius] = costmap.window
+    assert load_robot_section("husky", TerrainCosts, "costmap").overhead_floor_radius == 1.0  # the Husky's file
+    w = layers[terrain.overhead_floor_radius]
+    rows, cols = w.geometry.cell_of(crown[:, 0], crown[:, 1])
+    under = np.hypot(crown[:, 0] - 3.35, crown[:, 1] - 2.15) > 0.1  # the crown's cells but the trunk's
+    assert (w["count"][rows[under], cols[under]] == 0).all()  # no crown point is terrain
+    r, c = w.geometry.cell_of(3.35, 2.15)
+    assert w["count"][r, c] == 60 and w["zmax"][r, c] == pytest.approx(0.9 * clearance - 1.0, abs=1e-5)
+    # Each cell's own lowest point keeps them, as terrain standing above the rings' ground.
+    own = layers[0.0]
+    assert (own["count"][rows[under], cols[under]] > 0).mean() > 0.9
+    assert own["zmin"][rows[under], cols[under]].min() > clearance + 0.19 - 1.0
+
+
 def test_a_cloud_in_another_frame_gives_the_same_layer_with_that_frame_in_base_link():
     from ganav_core.costmap import InputRejected
     from ganav_core.geometry import invert_rigid, rigid

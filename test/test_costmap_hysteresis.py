@@ -73,6 +73,37 @@ def test_a_rock_once_seen_tall_stays_lethal_until_it_reads_clearly_lower():
     assert not (gone.cost == 100).any() and not gone.obstacle_core.any()
 
 
+def terms_known(heights, known, held, support):
+    ones = np.where(known, 1.0, 0.0).astype(np.float32)
+    return terrain_terms(ones, heights, np.zeros_like(heights), heights, heights, known, 0.1, TERRAIN, 1, 9,
+                         bump_radius=4, held=held, hold_fraction=0.5, grow_cells=3, hold_support=support)
+
+
+def test_a_held_rock_whose_ground_has_decayed_stays_lethal_until_its_ground_is_measured_again():
+    """Off-road seed 5, Husky: a rock's surroundings decayed while its top, seen from further off,
+    stayed fresh; with little ground left round it its height above the ground read under half the
+    limit, the hold let go, and the robot drove onto it. A low reading lets go only where at least
+    `obstacle_hold_support` of the obstacle square round the cell is known."""
+    everywhere = np.ones((60, 60), bool)
+    seen = terms_known(dome(0.2), everywhere, None, TERRAIN.obstacle_hold_support)
+    assert seen.obstacle_core.any()
+    low = dome(0.05)  # a reading under half the limit
+    only_rock = dome(1.0) > 0.05  # the rock's own cells known, the ground round it decayed
+    side = 19  # the Husky's obstacle square, cells
+    support = ndimage.uniform_filter(only_rock.astype(float), side, mode="constant")
+    assert support[seen.obstacle_core].max() < TERRAIN.obstacle_hold_support  # under a quarter known
+    blind = terms_known(low, only_rock, seen.obstacle_core, TERRAIN.obstacle_hold_support)
+    assert np.array_equal(blind.obstacle_core, seen.obstacle_core)
+    assert (blind.cost == 100)[seen.obstacle_core].all()
+    # Without the support rule the same reading lets it go.
+    assert not terms_known(low, only_rock, seen.obstacle_core, 0.0).obstacle_core.any()
+    # With the ground round it measured, the same low reading lets it go (seen clearly lower); so
+    # does a held cell that is no longer known at all.
+    assert not terms_known(low, everywhere, blind.obstacle_core, TERRAIN.obstacle_hold_support).obstacle_core.any()
+    gone = only_rock & ~seen.obstacle_core
+    assert not terms_known(low, gone, blind.obstacle_core, TERRAIN.obstacle_hold_support).obstacle_core.any()
+
+
 def test_the_costmap_holds_a_narrow_obstacle_that_reads_lower_and_forgets_it_on_a_clear():
     box = (6.0, 6.3, -0.15, 0.15, 0.4)  # its face, seen from 6 m, reads about 0.28 m: over the 0.13 m limit
     pose = planar_pose_matrix(0.0, 0.0, 0.0)
@@ -101,7 +132,8 @@ def test_the_costmap_holds_a_narrow_obstacle_that_reads_lower_and_forgets_it_on_
     assert not held.window["obstacle_core"].any() and not (held.layer("elevation") == 100).any()
 
 
-@pytest.mark.parametrize("key, value", [("obstacle_hold_fraction", 1.5), ("obstacle_grow_radius", -0.1)])
+@pytest.mark.parametrize("key, value", [("obstacle_hold_fraction", 1.5), ("obstacle_grow_radius", -0.1),
+                                        ("obstacle_hold_support", 1.2)])
 def test_hysteresis_settings_out_of_range_are_refused_by_name(key, value):
     with pytest.raises(ConfigError, match=key):
         load_config(TerrainCosts, {key: value}, "costmap")

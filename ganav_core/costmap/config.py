@@ -37,14 +37,23 @@ class TerrainCosts:
     # out to obstacle_grow_radius from its tall cells; 1 (the default) turns both off.
     obstacle_hold_fraction: float = field(default=1.0, metadata={"min": 0.0, "max": 1.0})
     obstacle_grow_radius: float = field(default=0.3, metadata={"min": 0.0, "max": 2.0})  # m
+    # A held cell is let go only where at least this share of the cells round it (the obstacle
+    # square) is known: once the ground round a rock has decayed or lies in the LiDAR's shadow, its
+    # height above the ground cannot be read, and a low reading is no evidence that it went.
+    obstacle_hold_support: float = field(default=0.25, metadata={"min": 0.0, "max": 1.0})
     roughness_critical_m: float = field(default=0.05, metadata={"min": 0.001, "max": 1.0})
     slope_weight: float = field(default=0.4, metadata={"min": 0.0})
     step_weight: float = field(default=0.4, metadata={"min": 0.0})
     roughness_weight: float = field(default=0.2, metadata={"min": 0.0})
     # Points higher than this above the ground under the robot (base_link's z + robot.base_height):
-    # branches and canopy that cannot touch the robot. Also the most a point may rise above its cell's
-    # lowest point and still count as terrain.
+    # branches and canopy that cannot touch the robot. Also the most a point may rise above the
+    # lowest point near its cell (this scan's or a fresh earlier one's) and still count as terrain ...
     max_point_height_m: float = field(default=1.5, metadata={"min": 0.1, "max": 10.0})
+    # ... lowest point within this radius (a square of twice its side): a 16-beam LiDAR leaves most
+    # cells under a crown without a ground return, where a crown point would be its cell's lowest
+    # and count as terrain standing metres tall. On a slope the nearby floor lies lower than a
+    # cell's own, so the clearance there shrinks by up to radius x slope. 0: the cell's own lowest point.
+    overhead_floor_radius: float = field(default=0.0, metadata={"min": 0.0, "max": 10.0})  # m
 
     def __post_init__(self) -> None:
         for name, cost in self.group_costs.items():

@@ -165,22 +165,24 @@ def _box(array: np.ndarray, radius: int) -> np.ndarray:
 def terrain_terms(count: np.ndarray, mean: np.ndarray, m2: np.ndarray, zmin: np.ndarray, zmax: np.ndarray,
                   known: np.ndarray, resolution: float, costs: TerrainCosts, radius: int = 1,
                   obstacle_radius: int = 4, height_noise: float = 0.02, bump_radius: int | None = None,
-                  held: np.ndarray | None = None, hold_fraction: float = 1.0, grow_cells: int = 0
-                  ) -> TerrainTerms:
+                  held: np.ndarray | None = None, hold_fraction: float = 1.0, grow_cells: int = 0,
+                  hold_support: float = 0.0) -> TerrainTerms:
     """Slope, step, roughness and cost of every cell from its height statistics (radii in cells;
     `bump_radius` None: the obstacle radius, whose top-hat then counts below the step limit too).
 
     Obstacle hysteresis (`hold_fraction` < 1): the cells of a narrow obstacle that read at least the
     obstacle height limit above the ground (the core), and the cells of `held` (the last update's
     core) that still read `hold_fraction` of it, are lethal, and so is the obstacle's flank out to
-    `grow_cells` from them while it reads that fraction too. An estimate of a rock's height wavers by
+    `grow_cells` from them while it reads that fraction too. A held cell whose obstacle square has
+    less than `hold_support` of its cells known stays held whatever it reads (its ground is not
+    measured); one that is no longer known is let go. An estimate of a rock's height wavers by
     centimetres from scan to scan as the ground round it comes in and out of the LiDAR's shadow:
     once seen tall it stays lethal unless it is seen clearly lower, and its flank, read lower than its
     top, counts with it."""
     bump_radius = obstacle_radius if bump_radius is None else min(bump_radius, obstacle_radius)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):  # empty windows: masked by `known`
         return _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius, obstacle_radius,
-                              height_noise, bump_radius, held, hold_fraction, grow_cells)
+                              height_noise, bump_radius, held, hold_fraction, grow_cells, hold_support)
 
 
 class _Neighbourhoods:
@@ -248,7 +250,8 @@ def _robust_fit(near: _Neighbourhoods, wide: _Neighbourhoods, resolution: float,
 
 
 def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius, obstacle_radius,
-                   height_noise, bump_radius, held=None, hold_fraction=1.0, grow_cells=0) -> TerrainTerms:
+                   height_noise, bump_radius, held=None, hold_fraction=1.0, grow_cells=0,
+                   hold_support=0.0) -> TerrainTerms:
     # Heights about a reference keep float32 exact enough (odom z can be far from 0).
     reference = float(mean[known].mean()) if known.any() else 0.0
     m = np.where(known, mean - reference, 0.0).astype(np.float32)
@@ -287,7 +290,11 @@ def _terrain_terms(count, mean, m2, zmin, zmax, known, resolution, costs, radius
     if hold_fraction < 1.0 and obstacle_radius > 0:
         weak = known & (rise >= hold_fraction * costs.obstacle_critical_m)
         if held is not None:
-            core = core | (held & weak)
+            hold = weak
+            if hold_support > 0:  # where the ground round it is not measured, a low reading says nothing
+                side = 2 * obstacle_radius + 1
+                hold = hold | (_box(known, obstacle_radius) < hold_support * side * side)
+            core = core | (held & known & hold)
         tall = _grow_within(core, weak, grow_cells)
     step = np.where(tall, np.maximum(wheel, rise), below)
     cost = terrain_cost(slope, step, roughness, known, costs, lethal=tall)

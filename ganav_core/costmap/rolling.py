@@ -230,18 +230,27 @@ class Costmap:
         return ScanSummary(received=len(points), kept=int(bx.size), in_window=int(flat.size), non_finite=non_finite)
 
     def _below_clearance(self, flat: np.ndarray, z: np.ndarray, stale_before: float) -> np.ndarray:
-        """Points at most the robot's clearance (max_point_height_m) above their cell's lowest point,
-        this scan's or a still-fresh earlier one's: tree crowns and branches the robot passes under
-        stay out of the heights, while a trunk, rock or wall rising from the ground stays in."""
-        size = self.window.layers["zmin"].size
+        """Points at most the robot's clearance (max_point_height_m) above the lowest point within
+        overhead_floor_radius of their cell, this scan's or a still-fresh earlier one's: tree crowns
+        and branches the robot passes under stay out of the heights, even over cells no ring of the
+        LiDAR reached the ground in, while a trunk, rock or wall rising from the ground stays in."""
+        geometry = self.window.geometry
+        size = geometry.rows * geometry.cols
         if self._floor is None or self._floor.size != size:
             self._floor = np.empty(size, np.float64)
         floor = self._floor
         floor.fill(np.inf)
         np.minimum.at(floor, flat, z)
-        stored = self.window.layers["zmin"].reshape(-1)[flat]
-        fresh = self.window.layers["elevation_stamp"].reshape(-1)[flat] >= stale_before
-        lowest = np.where(fresh, np.minimum(floor[flat], stored), floor[flat])
+        layers = self.window.layers
+        fresh = layers["elevation_stamp"].reshape(-1) >= stale_before
+        np.minimum(floor, np.where(fresh, layers["zmin"].reshape(-1), np.inf), out=floor)
+        k = int(round(self.terrain.overhead_floor_radius / self.config.resolution))
+        if k > 0:
+            lowest = cv2.erode(floor.reshape(geometry.rows, geometry.cols).astype(np.float32),
+                               np.ones((2 * k + 1, 2 * k + 1), np.uint8), borderType=cv2.BORDER_CONSTANT,
+                               borderValue=np.inf).reshape(-1)[flat]
+        else:
+            lowest = floor[flat]
         return z <= lowest + self.terrain.max_point_height_m
 
     def update_mask(self, mask: np.ndarray, stamp_ns: int, odom_T_base: np.ndarray) -> int:
@@ -292,7 +301,8 @@ class Costmap:
                                         int(round(c.obstacle_radius / c.resolution)), c.height_noise,
                                         int(round(c.bump_radius / c.resolution)), held=w["obstacle_core"],
                                         hold_fraction=self.terrain.obstacle_hold_fraction,
-                                        grow_cells=int(round(self.terrain.obstacle_grow_radius / c.resolution)))
+                                        grow_cells=int(round(self.terrain.obstacle_grow_radius / c.resolution)),
+                                        hold_support=self.terrain.obstacle_hold_support)
             if self._terms.obstacle_core is not None:
                 w["obstacle_core"][...] = self._terms.obstacle_core
         return self._terms

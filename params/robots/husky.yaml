@@ -113,8 +113,10 @@ costmap:                       # terrain costs for this robot (ganav_core.costma
   obstacle_height_critical_m: 0.13   # the ground clearance: a rock or log this tall cannot pass under the chassis
   obstacle_hold_fraction: 0.5  # once read that tall, lethal while it reads half of it (1: no hysteresis)
   obstacle_grow_radius: 0.3    # m: its flank at that share is lethal this far from its tall cells
+  obstacle_hold_support: 0.25  # let go only where a quarter of the cells round it are known (its ground measured)
   roughness_critical_m: 0.05
   slope_weight: 0.4
   step_weight: 0.4
   roughness_weight: 0.2
   max_point_height_m: 1.4      # branches higher above base_link cannot touch a Husky
+  overhead_floor_radius: 1.0   # m: ... above the lowest point this near (most cells under a crown hold no ground return)

@@ -120,3 +120,4 @@ costmap:                       # terrain costs for this robot (ganav_core.costma
   step_weight: 0.4
   roughness_weight: 0.2
   max_point_height_m: 1.0      # branches higher above base_link cannot touch a Jackal
+  overhead_floor_radius: 0.0   # m: each cell's own lowest point (at 1 m bush and trunk points 0.7-0.9 m up were dropped where the ground near them lies lower; 8 / 8 of 10 off-road against 9 / 9)
