@@ -243,7 +243,7 @@ class Costmap:
         np.minimum.at(floor, flat, z)
         layers = self.window.layers
         fresh = layers["elevation_stamp"].reshape(-1) >= stale_before
-        np.minimum(floor, np.where(fresh, layers["zmin"].reshape(-1), np.inf), out=floor)
+        np.minimum(floor, layers["zmin"].reshape(-1), out=floor, where=fresh)
         k = int(round(self.terrain.overhead_floor_radius / self.config.resolution))
         if k > 0:
             lowest = cv2.erode(floor.reshape(geometry.rows, geometry.cols).astype(np.float32),
