@@ -103,6 +103,8 @@ class Costmap:
                     self.cost_table[gid] = UNKNOWN
         self.base_T_lidar = base_from_lidar(self.robot.lidar_mount)
         self._floor: np.ndarray | None = None  # per-cell lowest point of a scan (reused)
+        k = int(round(self.terrain.overhead_floor_radius / config.resolution))
+        self._floor_kernel = np.ones((2 * k + 1, 2 * k + 1), np.uint8) if k > 0 else None  # overhead floor square
         self.base_T_camera = base_from_camera(self.robot.camera_mount)
         margin = config.self_filter_margin
         self.point_filter = PointFilter(
@@ -244,11 +246,9 @@ class Costmap:
         layers = self.window.layers
         fresh = layers["elevation_stamp"].reshape(-1) >= stale_before
         np.minimum(floor, layers["zmin"].reshape(-1), out=floor, where=fresh)
-        k = int(round(self.terrain.overhead_floor_radius / self.config.resolution))
-        if k > 0:
-            lowest = cv2.erode(floor.reshape(geometry.rows, geometry.cols).astype(np.float32),
-                               np.ones((2 * k + 1, 2 * k + 1), np.uint8), borderType=cv2.BORDER_CONSTANT,
-                               borderValue=np.inf).reshape(-1)[flat]
+        if self._floor_kernel is not None:
+            lowest = cv2.erode(floor.reshape(geometry.rows, geometry.cols).astype(np.float32), self._floor_kernel,
+                               borderType=cv2.BORDER_CONSTANT, borderValue=np.inf).reshape(-1)[flat]
         else:
             lowest = floor[flat]
         return z <= lowest + self.terrain.max_point_height_m
