@@ -47,6 +47,10 @@ class SearchConfig:
     # Plan hysteresis: the cells along the path being driven cost (1 - path_bias) x as much in the
     # next replan, so another route replaces it only when at least that much cheaper. 0 turns it off.
     path_bias: float = field(default=0.0, metadata={"min": 0.0, "max": 0.9})
+    # A goal beyond the window: the border cell where the ray towards it leaves the window is the
+    # target while its estimated cost (least cost to it + the straight line on) is within this share
+    # of the cheapest border cell's; otherwise the cheapest is (see search.boundary_cell).
+    boundary_ray_tolerance: float = field(default=0.05, metadata={"min": 0.0, "max": 10.0})
     # A goal in a lethal or inflated cell moves to the nearest free reachable cell within this radius.
     goal_snap_radius: float = field(default=1.0, metadata=_NON_NEGATIVE)
     # A robot inside blocked cells starts its path from the nearest free cell within this radius.

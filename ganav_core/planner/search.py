@@ -94,12 +94,16 @@ def nearest_cell(candidates: np.ndarray, cell: tuple[int, int], radius_cells: fl
     return int(rows[best] + r0), int(cols[best] + c0)
 
 
-def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray) -> tuple[int, int] | None:
-    """The reachable border cell where the ray robot -> goal leaves the window; when that one is
-    blocked or cut off, the reachable border cell with the least estimated cost to the goal: its
-    least cost from the robot plus the straight line on to the goal at the cheapest ground's price
-    (A*'s optimistic estimate). Unlike the cell nearest in bearing, this choice does not jump to the
-    window's far side whenever the costmap changes, so the robot does not turn back and forth."""
+def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray,
+                  ray_tolerance: float = 0.05) -> tuple[int, int] | None:
+    """The reachable border cell to head for when the goal lies beyond the window. Each reachable
+    border cell's estimated cost to the goal is its least cost from the robot plus the straight line
+    on to the goal at the cheapest ground's price (A*'s optimistic estimate). The cell where the ray
+    robot -> goal leaves the window (TERP's choice) is taken while its estimate is within
+    `ray_tolerance` of the least one; otherwise the cell with the least estimate. The ray's cell
+    alone jumps whenever the costmap opens or closes the way to it (a 10 m route one scan, a 50 m
+    one round the clutter the next), and the robot turns back and forth; the estimate changes
+    with the costmap only as much as the routes' costs do."""
     grid = pgrid.grid
     rows, cols = grid.shape
     res = grid.resolution
@@ -109,6 +113,12 @@ def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray
     border[[0, -1], :] = True
     border[:, [0, -1]] = True
     border &= np.isfinite(cumulative)
+    rr, cc = np.nonzero(border)
+    if rr.size == 0:
+        return None
+    bx, by = grid.cell_to_world(rr, cc)
+    estimate = cumulative[rr, cc] + np.hypot(float(goal_xy[0]) - bx, float(goal_xy[1]) - by)
+    best = int(np.argmin(estimate))
     # Ray against the rectangle of border-cell centres.
     lo_x, hi_x = grid.origin_x + 0.5 * res, grid.origin_x + (cols - 0.5) * res
     lo_y, hi_y = grid.origin_y + 0.5 * res, grid.origin_y + (rows - 0.5) * res
@@ -125,13 +135,10 @@ def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray
         row, col = grid.world_to_cell(sx + max(t, 0.0) * dx, sy + max(t, 0.0) * dy)
         exit_cell = (int(np.clip(row, 0, rows - 1)), int(np.clip(col, 0, cols - 1)))
         if border[exit_cell]:
-            return exit_cell
-    rr, cc = np.nonzero(border)
-    if rr.size == 0:
-        return None
-    bx, by = grid.cell_to_world(rr, cc)
-    estimate = cumulative[rr, cc] + np.hypot(float(goal_xy[0]) - bx, float(goal_xy[1]) - by)
-    best = int(np.argmin(estimate))
+            ex, ey = grid.cell_to_world(*exit_cell)
+            exit_estimate = cumulative[exit_cell] + math.hypot(float(goal_xy[0]) - ex, float(goal_xy[1]) - ey)
+            if exit_estimate <= estimate[best] * (1.0 + ray_tolerance):
+                return exit_cell
     return int(rr[best]), int(cc[best])
 
 
@@ -288,7 +295,7 @@ def search_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) ->
     else:
         mcp = MCP_Geometric(pgrid.traversal, fully_connected=True, sampling=(res, res))
         cumulative, _ = mcp.find_costs([start])
-        goal = boundary_cell(pgrid, start_xy, goal_xy, cumulative)
+        goal = boundary_cell(pgrid, start_xy, goal_xy, cumulative, config.boundary_ray_tolerance)
         moved = True
         if goal is None:
             return Plan(PlanStatus.NO_PATH, goal_in_window=in_window,
