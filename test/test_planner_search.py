@@ -198,6 +198,43 @@ def test_blocked_exit_falls_back_to_the_boundary_cell_with_the_least_estimated_c
     assert row >= 70  # north of the lake, not through the costly south-east
 
 
+def test_an_exit_reached_only_the_long_way_round_gives_way_to_the_cheapest_border_cell():
+    # A pocket round the east edge where the ray to the goal leaves: its exit cells are reachable,
+    # but only round the pocket's wall (about 11 m); the north-east border is 6 m away.
+    data = np.zeros((100, 100), np.int8)
+    data[40:60, 80] = 100  # the pocket's west wall, facing the robot
+    data[40, 80:] = 100  # its south wall, to the edge
+    data[60, 80:96] = 100  # its north wall, open at the edge's last cells
+    grid = CostGrid(data, 0.1, -5.0, -5.0)
+    goal = (40.0, 0.0)
+    start = tuple(int(v) for v in grid.world_to_cell(0.0, 0.0))
+
+    def estimate(pgrid, cell):
+        x, y = grid.cell_to_world(*cell)
+        return scipy_optimum(pgrid.traversal, 0.1, start, cell) + math.hypot(goal[0] - x, goal[1] - y)
+
+    config = SearchConfig(footprint_check_passes=0)
+    pgrid = prepare_grid(grid, config, JACKAL)
+    exit_cell = (50, 99)
+    assert math.isfinite(estimate(pgrid, exit_cell))  # reachable: TERP's rule alone would head there
+    plan = plan_path(pgrid, (0.0, 0.0), goal, config)
+    target = tuple(int(v) for v in grid.world_to_cell(*plan.target))
+    assert plan.ok and target != exit_cell and target[0] not in range(40, 61)
+    # Oracle: the target's estimate is the least over the border (sampled) and well under the exit's.
+    border = [(r, c) for r in range(100) for c in range(100) if (r in (0, 99) or c in (0, 99))
+              and not pgrid.blocked[r, c]]
+    best = min(estimate(pgrid, cell) for cell in border[::5] + [target])
+    assert estimate(pgrid, target) == pytest.approx(best, rel=1e-6)
+    assert estimate(pgrid, exit_cell) > 1.05 * best
+    # Without the pocket's wall the exit is the cheapest way and stays the target (TERP's choice).
+    open_pgrid = prepare_grid(CostGrid(np.zeros((100, 100), np.int8), 0.1, -5.0, -5.0), config, JACKAL)
+    open_plan = plan_path(open_pgrid, (0.0, 0.0), goal, config)
+    assert tuple(int(v) for v in grid.world_to_cell(*open_plan.target)) == exit_cell
+    # A tolerance as large as the detour brings the exit back.
+    loose = replace(config, boundary_ray_tolerance=1.0)
+    assert tuple(int(v) for v in grid.world_to_cell(*plan_path(pgrid, (0.0, 0.0), goal, loose).target)) == exit_cell
+
+
 def test_goal_in_a_lethal_cell_snaps_to_the_nearest_free_cell_within_the_tolerance():
     data = np.zeros((100, 100), np.int8)
     data[45:56, 45:65] = 100  # a rock; the goal sits in it, nearer its west edge

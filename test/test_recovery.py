@@ -75,9 +75,12 @@ def drive(nav: Navigator, grid: CostGrid, pose, seconds: float, frozen: bool = F
     return poses, states, details, clears
 
 
-def jackal_navigator(**recovery) -> Navigator:
+def jackal_navigator(reverse_speed: float | None = None, **recovery) -> Navigator:
     config = load_planner_config("jackal")
-    return Navigator(JACKAL, replace(config, recovery=replace(config.recovery, **recovery)), input_timeout=0.5)
+    config = replace(config, recovery=replace(config.recovery, **recovery))
+    if reverse_speed is not None:
+        config = replace(config, controller=replace(config.controller, reverse_speed=reverse_speed))
+    return Navigator(JACKAL, config, input_timeout=0.5)
 
 
 def test_progress_checker_is_nav2s_radius_in_time():
@@ -108,9 +111,20 @@ def test_a_robot_boxed_in_on_three_sides_backs_out_and_reaches_the_goal_behind()
     # to turn (its footprint padded by 0.1 m is 0.71 x 0.63 m, 0.95 m across). The goal lies behind
     # the pocket's end.
     pocket = grid_with((0.0, 1.1, 0.4, 0.5), (0.0, 1.1, -0.5, -0.4), (1.0, 1.1, -0.5, 0.5))
+    start = (0.45, 0.0, 0.0)
+    # The controller backs along the path (behind it) as soon as neither turn is clear: no recovery.
     nav = jackal_navigator()
     nav.set_goal(2.5, 0.0, 0.0)
-    start = (0.45, 0.0, 0.0)
+    poses, states, details, _ = drive(nav, pocket, start, 150.0)
+    assert not any(footprint_hits(pocket, *p) for p in poses[::2])
+    out = next(i for i, p in enumerate(poses) if p[0] < start[0] - 0.25)
+    assert all(s == NavigatorState.DRIVING for s in states[:out]) and abs(poses[out][2]) < 0.05  # straight back
+    assert nav.recovery.total == 0
+    assert states[-1] == NavigatorState.GOAL_REACHED, (states[-1], details[-1], nav.recovery.history)
+    assert math.hypot(poses[-1][0] - 2.5, poses[-1][1]) < 0.35
+    # A controller that never reverses leaves it to the recovery's back-up.
+    nav = jackal_navigator(reverse_speed=0.0)
+    nav.set_goal(2.5, 0.0, 0.0)
     poses, states, details, _ = drive(nav, pocket, start, 150.0)
     assert not any(footprint_hits(pocket, *p) for p in poses[::2])
     backed = [p for p, s, d in zip(poses, states, details) if s == NavigatorState.RECOVERING and "backing up" in d]

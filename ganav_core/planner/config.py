@@ -47,6 +47,13 @@ class SearchConfig:
     # Plan hysteresis: the cells along the path being driven cost (1 - path_bias) x as much in the
     # next replan, so another route replaces it only when at least that much cheaper. 0 turns it off.
     path_bias: float = field(default=0.0, metadata={"min": 0.0, "max": 0.9})
+    # Turning costs time the cell costs do not hold: cells within turn_cost_radius of the robot cost
+    # more the further their bearing lies outside the +-45 degree cone ahead, so a path that sets off
+    # straight back pays turn_cost x (the metres the robot drives at cruise speed in the time its
+    # turn in place takes), one to the side part of it. Two routes within that of each other then
+    # stop trading places as the robot turns from one to the other. 0 turns it off.
+    turn_cost: float = field(default=1.0, metadata={"min": 0.0, "max": 10.0})
+    turn_cost_radius: float = field(default=1.5, metadata={"min": 0.1, "max": 10.0})  # m round the robot
     # A goal beyond the window: the border cell where the ray towards it leaves the window is the
     # target while its estimated cost (least cost to it + the straight line on) is within this share
     # of the cheapest border cell's; otherwise the cheapest is (see search.boundary_cell).
@@ -79,6 +86,10 @@ class ControllerConfig:
     lookahead: float = field(default=1.0, metadata={"min": 0.05, "max": 20.0})  # m along the path (heading)
     # Rotate in place above this heading error (rad) until it falls below half of it.
     rotate_in_place_above: float = field(default=1.0, metadata={"min": 0.05, "max": 3.2})
+    # When the path lies behind the robot and its turn in place is blocked both ways (a Husky nosed
+    # into a pocket it cannot turn in), the rollouts also back up along the path, at up to this
+    # speed (Nav2's back-up: 0.15 m/s), until the turn is clear. 0: never reverse.
+    reverse_speed: float = field(default=0.15, metadata={"min": 0.0, "max": 2.0})  # m/s
     # Score = progress - path_distance - terrain_cost + clearance + speed - heading, each term weighted.
     progress_weight: float = field(default=3.0, metadata=_NON_NEGATIVE)  # metres along the path / best possible
     path_distance_weight: float = field(default=2.0, metadata=_NON_NEGATIVE)  # per metre off the path at the end

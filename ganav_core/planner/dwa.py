@@ -6,8 +6,9 @@ sample under the acceleration limits), rejects every rollout whose oriented foot
 lethal cell at any pose (checked densely enough that no cell fits between two checked poses,
 footprint.py), and scores the rest: progress along the path, distance from it and heading against
 it at the end, mean cost under the rollout, clearance and speed. The robot rotates in place while
-the heading error to the lookahead point is large and the turn is clear, and stops inside the goal
-tolerance. Commands move the current velocity by at most acceleration x control_period.
+the heading error to the lookahead point is large and the turn is clear; where neither turn is
+clear and the path lies behind, the rollouts may also back along it (`reverse_speed`) until the
+turn is. It stops inside the goal tolerance. Commands move the current velocity by at most acceleration x control_period.
 
 Lethal cells the footprint already overlaps (noise under the robot, or a robot pressed against
 something) are left out of the check, and a rollout may not bring the robot closer to them.
@@ -70,6 +71,7 @@ class DwaController:
         steps = max(1, int(round(config.horizon / config.rollout_step)))
         self.step = config.horizon / steps
         self.times = np.arange(1, steps + 1) * self.step  # end of each rollout step
+        self.v_back = min(config.reverse_speed, profile.max_linear_velocity)
         self.rotating = False
         self._fine: dict[float, int] = {}  # resolution -> checked poses per rollout step
         self._mid: dict[int, np.ndarray] = {}  # poses per step -> mid times of the rollout's steps
@@ -78,19 +80,22 @@ class DwaController:
         self.rotating = False
 
     # -- pieces ---------------------------------------------------------------------------------
-    def window(self, v: float, w: float, goal_distance: float | None) -> tuple[np.ndarray, np.ndarray]:
-        """(S,) sampled (v, w): a grid over the dynamic window, w = 0 included when inside it."""
+    def window(self, v: float, w: float, goal_distance: float | None,
+               reverse: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        """(S,) sampled (v, w): a grid over the dynamic window, w = 0 included when inside it; with
+        `reverse` its speeds reach back to -reverse_speed (as far as the deceleration allows)."""
         cfg = self.config
         v_cap = self.v_max
         if goal_distance is not None:  # able to stop at the goal under the deceleration limit
             v_cap = min(v_cap, math.sqrt(2.0 * self.a_v * max(goal_distance, 0.0)))
-        v_hi = min(v_cap, v + self.a_v * cfg.dt)
-        v_lo = min(max(0.0, v - self.a_v * cfg.dt), v_hi)
+        floor = -self.v_back if reverse else 0.0
+        v_hi = max(min(v_cap, v + self.a_v * cfg.dt), floor)
+        v_lo = min(max(floor, v - self.a_v * cfg.dt), v_hi)
         w_hi = min(self.w_max, w + self.a_w * cfg.dt)
         w_lo = max(-self.w_max, w - self.a_w * cfg.dt)
         if w_lo > w_hi:
             w_lo = w_hi = float(np.clip(w, -self.w_max, self.w_max))
-        vs = np.linspace(max(v_lo, 0.0), max(v_hi, 0.0), cfg.linear_samples)
+        vs = np.linspace(v_lo, v_hi, cfg.linear_samples)
         ws = np.linspace(w_lo, w_hi, cfg.angular_samples)
         if w_lo <= 0.0 <= w_hi:
             ws[np.argmin(np.abs(ws))] = 0.0
@@ -160,7 +165,8 @@ class DwaController:
         period = self.config.control_period
         v_cmd = v + float(np.clip(v_target - v, -self.a_v * period, self.a_v * period))
         w_cmd = w + float(np.clip(w_target - w, -self.a_w * period, self.a_w * period))
-        return float(np.clip(v_cmd, 0.0, self.v_max)), float(np.clip(w_cmd, -self.w_max, self.w_max))
+        v_floor = min(v_target, 0.0)  # below zero only while backing up on purpose
+        return float(np.clip(v_cmd, v_floor, self.v_max)), float(np.clip(w_cmd, -self.w_max, self.w_max))
 
     # -- the command ----------------------------------------------------------------------------
     def command(self, pgrid: PlanningGrid, pose: tuple[float, float, float], velocity: tuple[float, float],
@@ -187,6 +193,7 @@ class DwaController:
         elif not self.rotating and abs(heading_error) > threshold:
             self.rotating = True
         check, lethal = pgrid.checks_at((x, y, yaw))
+        reverse = False
         if self.rotating:
             turn = float(np.clip(1.5 * heading_error, -self.w_max, self.w_max))
             # The turn the robot is about to make, over the horizon or until aligned.
@@ -198,9 +205,11 @@ class DwaController:
             if turn is not None:
                 v_cmd, w_cmd = self._limited(v, w, 0.0, turn)
                 return Command(v_cmd, w_cmd, ControllerStatus.ROTATING, heading_error=heading_error)
-            # Neither turn is clear: arcs may still be.
+            # Neither turn is clear: arcs may still be, and backing along the path (which lies
+            # behind) makes room to turn.
+            reverse = self.v_back > 0 and abs(heading_error) > 0.5 * math.pi
 
-        vs, ws = self.window(v, w, goal_distance if goal_is_final else None)
+        vs, ws = self.window(v, w, goal_distance if goal_is_final else None, reverse)
         roll = self.rollout(x, y, yaw, v, w, vs, ws)
         valid = ~self._collides(check, roll, (x, y, yaw), lethal)
         n_valid = int(valid.sum())
@@ -225,10 +234,12 @@ class DwaController:
         k = near[j]
         a, b = path[np.maximum(k - 1, 0)], path[np.minimum(k + 1, len(path) - 1)]
         tangent = np.arctan2(b[:, 1] - a[:, 1], b[:, 0] - a[:, 0])
-        heading = np.abs(wrap(roll.yaw[:, -1] - tangent))
+        # A rollout backing along the path is aligned when its tail points along the tangent.
+        facing = np.where(vs < 0.0, roll.yaw[:, -1] + math.pi, roll.yaw[:, -1])
+        heading = np.abs(wrap(facing - tangent))
         score = (cfg.progress_weight * progress - cfg.path_distance_weight * cross - cfg.heading_weight * heading
                  - cfg.terrain_cost_weight * cost + cfg.clearance_weight * clear
-                 + cfg.speed_weight * vs / max(self.v_max, 1e-6))
+                 + cfg.speed_weight * np.abs(vs) / max(self.v_max, 1e-6))
         score = np.where(valid, score, -np.inf)
         best = int(np.argmax(score))
         if not moving[best]:  # every motion scores below standing still: it would stand there for good

@@ -205,11 +205,12 @@ class Navigator:
         start = time.perf_counter()
         pgrid = self.planning_grid()
         previous = self.plan.path if self.plan is not None and self.plan.ok else None
+        turn = dict(start_yaw=self.pose[2], turn_metres_per_radian=self.controller.v_max / self.controller.w_max)
         plan = plan_path(pgrid, self.pose[:2], self.goal, self.config.search, previous, self.avoid,
-                         self.config.recovery.avoid_radius)
+                         self.config.recovery.avoid_radius, **turn)
         if not plan.ok and self.avoid:  # the spots kept off were the only way: forget them, try them again
             self.avoid = []
-            plan = plan_path(pgrid, self.pose[:2], self.goal, self.config.search, previous)
+            plan = plan_path(pgrid, self.pose[:2], self.goal, self.config.search, previous, **turn)
         self.last_replan_s = time.perf_counter() - start
         self.plan = plan
         return plan

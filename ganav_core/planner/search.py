@@ -143,12 +143,18 @@ def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray
 
 
 def plan_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig, previous: np.ndarray | None = None,
-              avoid=(), avoid_radius: float = 0.0) -> Plan:
+              avoid=(), avoid_radius: float = 0.0, start_yaw: float | None = None,
+              turn_metres_per_radian: float = 0.0) -> Plan:
     """The least-cost path from the robot's position to the goal (both world x, y in the grid frame),
     re-searched round spots where the footprint does not fit along it. With `previous` (the path
-    being driven) the search prefers it: see `keep_to`; `avoid` spots are kept off by `avoid_radius`."""
+    being driven) the search prefers it: see `keep_to`; `avoid` spots are kept off by `avoid_radius`;
+    with `start_yaw` the turn the path starts with is priced (`price_turn`, `turn_cost` x
+    `turn_metres_per_radian` metres per radian outside the cone ahead)."""
     if previous is not None:
         pgrid = keep_to(pgrid, previous, start_xy, config.path_bias)
+    if start_yaw is not None and config.turn_cost > 0 and turn_metres_per_radian > 0:
+        pgrid = price_turn(pgrid, start_xy, float(start_yaw), config.turn_cost * turn_metres_per_radian,
+                           config.turn_cost_radius)
     if len(avoid) and avoid_radius > 0:
         pgrid = keep_off(pgrid, avoid, avoid_radius)
     plan = search_path(pgrid, start_xy, goal_xy, config)
@@ -207,6 +213,31 @@ def keep_to(pgrid: PlanningGrid, path: np.ndarray, start_xy, bias: float) -> Pla
     along = cv2.dilate(along, np.ones((3, 3), np.uint8)).astype(bool)
     traversal = pgrid.traversal.copy()
     traversal[along] *= 1.0 - bias  # inf stays inf
+    return replace(pgrid, traversal=traversal)
+
+
+def price_turn(pgrid: PlanningGrid, start_xy, yaw: float, metres_per_radian: float, radius: float) -> PlanningGrid:
+    """A copy of the planning grid whose free cells within `radius` of the robot cost more to cross
+    by their bearing from it outside the 45-degree cone either side of its heading: a path leaving
+    at bearing b pays about metres_per_radian x (|b| - pi/4) over the disc (the time the turn takes,
+    as distance). Blocked cells stay blocked."""
+    if metres_per_radian <= 0 or radius <= 0:
+        return pgrid
+    res = pgrid.resolution
+    rows, cols = pgrid.shape
+    row, col = (int(v) for v in pgrid.grid.world_to_cell(start_xy[0], start_xy[1]))
+    k = int(math.ceil(radius / res))
+    r0, r1, c0, c1 = max(row - k, 0), min(row + k + 1, rows), max(col - k, 0), min(col + k + 1, cols)
+    if r0 >= r1 or c0 >= c1:
+        return pgrid
+    cy, cx = np.mgrid[r0:r1, c0:c1]
+    wx, wy = pgrid.grid.cell_to_world(cy, cx)
+    dx, dy = wx - float(start_xy[0]), wy - float(start_xy[1])
+    bearing = np.abs(np.arctan2(np.sin(np.arctan2(dy, dx) - yaw), np.cos(np.arctan2(dy, dx) - yaw)))
+    extra = metres_per_radian * np.maximum(bearing - 0.25 * math.pi, 0.0) / radius
+    extra[np.hypot(dx, dy) > radius] = 0.0
+    traversal = pgrid.traversal.copy()
+    traversal[r0:r1, c0:c1] += extra  # inf stays inf
     return replace(pgrid, traversal=traversal)
 
 

@@ -73,6 +73,8 @@ planner:                       # TERP-style planner (ganav_core.planner); ROS pa
     footprint_check_distance: 5.0  # m of each path checked with the oriented footprint (0: off)
     footprint_check_passes: 3  # re-searches round spots where it does not fit
     path_bias: 0.0             # > 0: the path being driven costs that share less in the next replan (hysteresis)
+    turn_cost: 1.0              # paths setting off outside the cone ahead pay the turn's time as metres driven
+    turn_cost_radius: 1.5       # m round the robot where that is priced
     boundary_ray_tolerance: 0.05  # goal beyond the window: the ray's exit cell while within 5 % of the cheapest border cell
     goal_snap_radius: 1.5      # m: a blocked goal moves to the nearest free cell this close
     start_escape_radius: 1.5   # m: a robot inside inflated cells starts from the nearest free cell
