@@ -235,6 +235,38 @@ def test_an_exit_reached_only_the_long_way_round_gives_way_to_the_cheapest_borde
     assert tuple(int(v) for v in grid.world_to_cell(*plan_path(pgrid, (0.0, 0.0), goal, loose).target)) == exit_cell
 
 
+def test_a_path_setting_off_behind_the_robot_pays_its_turn():
+    # Open ground, the goal 3 m straight behind: the path leaves straight back and pays
+    # metres_per_radian x (pi - pi/4) over the priced disc; facing the goal it pays nothing.
+    config = SearchConfig(footprint_check_passes=0, turn_cost=1.0, turn_cost_radius=1.5)
+    pgrid = prepare_grid(open_grid(), config, JACKAL)
+    free = plan_path(pgrid, (0.0, 0.0), (-3.0, 0.0), config)
+    facing = plan_path(pgrid, (0.0, 0.0), (-3.0, 0.0), config, start_yaw=math.pi, turn_metres_per_radian=0.5)
+    away = plan_path(pgrid, (0.0, 0.0), (-3.0, 0.0), config, start_yaw=0.0, turn_metres_per_radian=0.5)
+    assert facing.cost == pytest.approx(free.cost, abs=1e-9)
+    assert away.cost - free.cost == pytest.approx(0.5 * 0.75 * math.pi, rel=0.08)
+    assert np.abs(away.path[:, 1]).max() <= 0.2  # still straight back: going round costs more
+
+
+def test_of_two_near_equal_routes_the_one_the_robot_faces_is_kept():
+    # A wall across the way to the goal; round its south end is 0.6 m shorter than round its north.
+    data = np.zeros((100, 100), np.int8)
+    data[23:81, 70] = 100  # x = 2 m, y from -2.7 to 3.1 m
+    grid = CostGrid(data, 0.1, -5.0, -5.0)
+    config = SearchConfig(footprint_check_passes=0)
+    pgrid = prepare_grid(grid, config, JACKAL)
+    goal = (4.0, 0.0)
+
+    def side(plan):
+        return "north" if plan.path[:, 1].max() > 3.0 else "south"
+
+    unpriced = replace(config, turn_cost=0.0)
+    assert side(plan_path(pgrid, (0.0, 0.0), goal, unpriced, start_yaw=math.pi / 2, turn_metres_per_radian=0.83)) == "south"
+    north = plan_path(pgrid, (0.0, 0.0), goal, config, start_yaw=math.pi / 2, turn_metres_per_radian=0.83)
+    south = plan_path(pgrid, (0.0, 0.0), goal, config, start_yaw=-math.pi / 2, turn_metres_per_radian=0.83)
+    assert side(north) == "north" and side(south) == "south"
+
+
 def test_goal_in_a_lethal_cell_snaps_to_the_nearest_free_cell_within_the_tolerance():
     data = np.zeros((100, 100), np.int8)
     data[45:56, 45:65] = 100  # a rock; the goal sits in it, nearer its west edge

@@ -236,6 +236,7 @@ def price_turn(pgrid: PlanningGrid, start_xy, yaw: float, metres_per_radian: flo
     bearing = np.abs(np.arctan2(np.sin(np.arctan2(dy, dx) - yaw), np.cos(np.arctan2(dy, dx) - yaw)))
     extra = metres_per_radian * np.maximum(bearing - 0.25 * math.pi, 0.0) / radius
     extra[np.hypot(dx, dy) > radius] = 0.0
+    extra[row - r0, col - c0] = 0.0  # the robot's own cell: its centre's bearing means nothing
     traversal = pgrid.traversal.copy()
     traversal[r0:r1, c0:c1] += extra  # inf stays inf
     return replace(pgrid, traversal=traversal)
