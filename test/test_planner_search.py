@@ -261,7 +261,8 @@ def test_of_two_near_equal_routes_the_one_the_robot_faces_is_kept():
         return "north" if plan.path[:, 1].max() > 3.0 else "south"
 
     unpriced = replace(config, turn_cost=0.0)
-    assert side(plan_path(pgrid, (0.0, 0.0), goal, unpriced, start_yaw=math.pi / 2, turn_metres_per_radian=0.83)) == "south"
+    unpriced_north = plan_path(pgrid, (0.0, 0.0), goal, unpriced, start_yaw=math.pi / 2, turn_metres_per_radian=0.83)
+    assert side(unpriced_north) == "south"
     north = plan_path(pgrid, (0.0, 0.0), goal, config, start_yaw=math.pi / 2, turn_metres_per_radian=0.83)
     south = plan_path(pgrid, (0.0, 0.0), goal, config, start_yaw=-math.pi / 2, turn_metres_per_radian=0.83)
     assert side(north) == "north" and side(south) == "south"

@@ -8,7 +8,8 @@ footprint.py), and scores the rest: progress along the path, distance from it an
 it at the end, mean cost under the rollout, clearance and speed. The robot rotates in place while
 the heading error to the lookahead point is large and the turn is clear; where neither turn is
 clear and the path lies behind, the rollouts may also back along it (`reverse_speed`) until the
-turn is. It stops inside the goal tolerance. Commands move the current velocity by at most acceleration x control_period.
+turn is. It stops inside the goal tolerance. Commands move the current velocity by at most
+acceleration x control_period.
 
 Lethal cells the footprint already overlaps (noise under the robot, or a robot pressed against
 something) are left out of the check, and a rollout may not bring the robot closer to them.
