@@ -7,7 +7,6 @@ import numpy as np
 import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
-from skimage.graph import MCP_Geometric
 
 from ganav_core.config import load_config
 from ganav_core.errors import ConfigError
@@ -21,7 +20,6 @@ from ganav_core.planner import (
     plan_path,
     prepare_grid,
 )
-from ganav_core.planner.search import boundary_cell
 from ganav_core.planner.smoothing import blocked_at, resample
 from ganav_core.robots import load_robot
 
@@ -191,11 +189,9 @@ def test_blocked_exit_falls_back_to_the_boundary_cell_with_the_least_estimated_c
               and not pgrid.blocked[r, c]]
     start = tuple(int(v) for v in grid.world_to_cell(0.0, 0.0))
 
-    beyond = 1.0 + config.cost_weight * config.unknown_cost / 100.0  # the window's beyond is unknown
-
     def estimate(cell):
         x, y = grid.cell_to_world(*cell)
-        return scipy_optimum(pgrid.traversal, 0.1, start, cell) + beyond * math.hypot(goal[0] - x, goal[1] - y)
+        return scipy_optimum(pgrid.traversal, 0.1, start, cell) + math.hypot(goal[0] - x, goal[1] - y)
 
     best = min(estimate(cell) for cell in border[::7] + [(row, col)])
     assert estimate((row, col)) == pytest.approx(best, rel=1e-6)
@@ -213,13 +209,11 @@ def test_an_exit_reached_only_the_long_way_round_gives_way_to_the_cheapest_borde
     goal = (40.0, 0.0)
     start = tuple(int(v) for v in grid.world_to_cell(0.0, 0.0))
 
-    config = SearchConfig(footprint_check_passes=0)
-    beyond = 1.0 + config.cost_weight * config.unknown_cost / 100.0
-
     def estimate(pgrid, cell):
         x, y = grid.cell_to_world(*cell)
-        return scipy_optimum(pgrid.traversal, 0.1, start, cell) + beyond * math.hypot(goal[0] - x, goal[1] - y)
+        return scipy_optimum(pgrid.traversal, 0.1, start, cell) + math.hypot(goal[0] - x, goal[1] - y)
 
+    config = SearchConfig(footprint_check_passes=0)
     pgrid = prepare_grid(grid, config, JACKAL)
     exit_cell = (50, 99)
     assert math.isfinite(estimate(pgrid, exit_cell))  # reachable: TERP's rule alone would head there
@@ -272,28 +266,6 @@ def test_of_two_near_equal_routes_the_one_the_robot_faces_is_kept():
     north = plan_path(pgrid, (0.0, 0.0), goal, config, start_yaw=math.pi / 2, turn_metres_per_radian=0.83)
     south = plan_path(pgrid, (0.0, 0.0), goal, config, start_yaw=-math.pi / 2, turn_metres_per_radian=0.83)
     assert side(north) == "north" and side(south) == "south"
-
-
-def test_beyond_the_window_is_priced_as_unknown_ground_so_seen_ground_does_not_draw_the_target_aside():
-    # Unknown ground all round but a seen, smooth corridor from the robot to the north-east corner;
-    # the goal 40 m east. At the cheapest ground's price beyond the window, the corner wins (7.1 m
-    # on the corridor + 35.4 m, against 5 m of unknown ground + 35 m); priced as unknown ground, as
-    # the search does, the corner saves under 5 % and the ray's exit stays the target.
-    data = np.full((100, 100), -1, np.int8)
-    diagonal = np.arange(50, 100)
-    for k in (-1, 0, 1):
-        data[diagonal, np.clip(diagonal + k, 0, 99)] = 0
-    grid = CostGrid(data, 0.1, -5.0, -5.0)
-    config = SearchConfig(footprint_check_passes=0)
-    pgrid = prepare_grid(grid, config, JACKAL)
-    goal = (40.0, 0.0)
-    plan = plan_path(pgrid, (0.0, 0.0), goal, config)
-    assert plan.ok and tuple(int(v) for v in grid.world_to_cell(*plan.target)) == (50, 99)
-    res = grid.resolution
-    mcp = MCP_Geometric(pgrid.traversal, fully_connected=True, sampling=(res, res))
-    cumulative, _ = mcp.find_costs([tuple(int(v) for v in grid.world_to_cell(0.0, 0.0))])
-    row, col = boundary_cell(pgrid, (0.0, 0.0), goal, cumulative, 0.05, beyond_price=1.0)
-    assert row >= 97 and col >= 97  # the corner
 
 
 def test_goal_in_a_lethal_cell_snaps_to_the_nearest_free_cell_within_the_tolerance():

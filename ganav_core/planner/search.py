@@ -95,16 +95,15 @@ def nearest_cell(candidates: np.ndarray, cell: tuple[int, int], radius_cells: fl
 
 
 def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray,
-                  ray_tolerance: float = 0.05, beyond_price: float = 1.0) -> tuple[int, int] | None:
+                  ray_tolerance: float = 0.05) -> tuple[int, int] | None:
     """The reachable border cell to head for when the goal lies beyond the window. Each reachable
     border cell's estimated cost to the goal is its least cost from the robot plus the straight line
-    on to the goal at `beyond_price` per metre (the search passes an unknown cell's: beyond the
-    window nothing is known, and pricing it lower draws the target sideways through seen ground).
-    The cell where the ray robot -> goal leaves the window (TERP's choice) is taken while its
-    estimate is within `ray_tolerance` of the least one; otherwise the cell with the least
-    estimate. The ray's cell alone jumps whenever the costmap opens or closes the way to it (a 10 m
-    route one scan, a 50 m one round the clutter the next), and the robot turns back and forth;
-    the estimate changes with the costmap only as much as the routes' costs do."""
+    on to the goal at the cheapest ground's price (A*'s optimistic estimate). The cell where the ray
+    robot -> goal leaves the window (TERP's choice) is taken while its estimate is within
+    `ray_tolerance` of the least one; otherwise the cell with the least estimate. The ray's cell
+    alone jumps whenever the costmap opens or closes the way to it (a 10 m route one scan, a 50 m
+    one round the clutter the next), and the robot turns back and forth; the estimate changes
+    with the costmap only as much as the routes' costs do."""
     grid = pgrid.grid
     rows, cols = grid.shape
     res = grid.resolution
@@ -118,7 +117,7 @@ def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray
     if rr.size == 0:
         return None
     bx, by = grid.cell_to_world(rr, cc)
-    estimate = cumulative[rr, cc] + beyond_price * np.hypot(float(goal_xy[0]) - bx, float(goal_xy[1]) - by)
+    estimate = cumulative[rr, cc] + np.hypot(float(goal_xy[0]) - bx, float(goal_xy[1]) - by)
     best = int(np.argmin(estimate))
     # Ray against the rectangle of border-cell centres.
     lo_x, hi_x = grid.origin_x + 0.5 * res, grid.origin_x + (cols - 0.5) * res
@@ -137,8 +136,7 @@ def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray
         exit_cell = (int(np.clip(row, 0, rows - 1)), int(np.clip(col, 0, cols - 1)))
         if border[exit_cell]:
             ex, ey = grid.cell_to_world(*exit_cell)
-            exit_estimate = cumulative[exit_cell] + beyond_price * math.hypot(float(goal_xy[0]) - ex,
-                                                                              float(goal_xy[1]) - ey)
+            exit_estimate = cumulative[exit_cell] + math.hypot(float(goal_xy[0]) - ex, float(goal_xy[1]) - ey)
             if exit_estimate <= estimate[best] * (1.0 + ray_tolerance):
                 return exit_cell
     return int(rr[best]), int(cc[best])
@@ -329,8 +327,7 @@ def search_path(pgrid: PlanningGrid, start_xy, goal_xy, config: SearchConfig) ->
     else:
         mcp = MCP_Geometric(pgrid.traversal, fully_connected=True, sampling=(res, res))
         cumulative, _ = mcp.find_costs([start])
-        beyond = 1.0 + config.cost_weight * min(pgrid.outside_cost, config.lethal_cost - 1) / 100.0
-        goal = boundary_cell(pgrid, start_xy, goal_xy, cumulative, config.boundary_ray_tolerance, beyond)
+        goal = boundary_cell(pgrid, start_xy, goal_xy, cumulative, config.boundary_ray_tolerance)
         moved = True
         if goal is None:
             return Plan(PlanStatus.NO_PATH, goal_in_window=in_window,
