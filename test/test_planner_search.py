@@ -206,7 +206,7 @@ def test_an_exit_reached_only_the_long_way_round_gives_way_to_the_cheapest_borde
     data[40, 80:] = 100  # its south wall, to the edge
     data[60, 80:96] = 100  # its north wall, open at the edge's last cells
     grid = CostGrid(data, 0.1, -5.0, -5.0)
-    goal = (40.0, 0.0)
+    goal = (8.0, 0.0)  # 3 m beyond the window's east edge
     start = tuple(int(v) for v in grid.world_to_cell(0.0, 0.0))
 
     def estimate(pgrid, cell):
@@ -225,7 +225,7 @@ def test_an_exit_reached_only_the_long_way_round_gives_way_to_the_cheapest_borde
               and not pgrid.blocked[r, c]]
     best = min(estimate(pgrid, cell) for cell in border[::5] + [target])
     assert estimate(pgrid, target) == pytest.approx(best, rel=1e-6)
-    assert estimate(pgrid, exit_cell) > 1.05 * best
+    assert estimate(pgrid, exit_cell) > (1.0 + config.boundary_ray_tolerance) * best
     # Without the pocket's wall the exit is the cheapest way and stays the target (TERP's choice).
     open_pgrid = prepare_grid(CostGrid(np.zeros((100, 100), np.int8), 0.1, -5.0, -5.0), config, JACKAL)
     open_plan = plan_path(open_pgrid, (0.0, 0.0), goal, config)
