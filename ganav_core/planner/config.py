@@ -57,7 +57,7 @@ class SearchConfig:
     # A goal beyond the window: the border cell where the ray towards it leaves the window is the
     # target while its estimated cost (least cost to it + the straight line on) is within this share
     # of the cheapest border cell's; otherwise the cheapest is (see search.boundary_cell).
-    boundary_ray_tolerance: float = field(default=0.2, metadata={"min": 0.0, "max": 10.0})
+    boundary_ray_tolerance: float = field(default=0.05, metadata={"min": 0.0, "max": 10.0})
     # A goal in a lethal or inflated cell moves to the nearest free reachable cell within this radius.
     goal_snap_radius: float = field(default=1.0, metadata=_NON_NEGATIVE)
     # A robot inside blocked cells starts its path from the nearest free cell within this radius.

@@ -75,7 +75,7 @@ planner:                       # TERP-style planner (ganav_core.planner); ROS pa
     path_bias: 0.0             # > 0: the path being driven costs that share less in the next replan (hysteresis)
     turn_cost: 1.0              # paths setting off outside the cone ahead pay the turn's time as metres driven
     turn_cost_radius: 1.5       # m round the robot where that is priced
-    boundary_ray_tolerance: 0.2   # goal beyond the window: the ray's exit cell while within 20 % of the cheapest border cell
+    boundary_ray_tolerance: 0.05  # goal beyond the window: the ray's exit cell while within 5 % of the cheapest border cell
     goal_snap_radius: 1.0      # m: a blocked goal moves to the nearest free cell this close
     start_escape_radius: 1.0   # m: a robot inside inflated cells starts from the nearest free cell
     smoothing_iterations: 30
