@@ -233,7 +233,8 @@ def price_turn(pgrid: PlanningGrid, start_xy, yaw: float, metres_per_radian: flo
     cy, cx = np.mgrid[r0:r1, c0:c1]
     wx, wy = pgrid.grid.cell_to_world(cy, cx)
     dx, dy = wx - float(start_xy[0]), wy - float(start_xy[1])
-    bearing = np.abs(np.arctan2(np.sin(np.arctan2(dy, dx) - yaw), np.cos(np.arctan2(dy, dx) - yaw)))
+    relative = np.arctan2(dy, dx) - yaw
+    bearing = np.abs(np.arctan2(np.sin(relative), np.cos(relative)))  # 0..pi off the heading
     extra = metres_per_radian * np.maximum(bearing - 0.25 * math.pi, 0.0) / radius
     extra[np.hypot(dx, dy) > radius] = 0.0
     extra[row - r0, col - c0] = 0.0  # the robot's own cell: its centre's bearing means nothing
