@@ -248,6 +248,14 @@ def test_a_path_setting_off_behind_the_robot_pays_its_turn():
     assert np.abs(away.path[:, 1]).max() <= 0.2  # still straight back: going round costs more
 
 
+def test_a_robot_off_the_grid_with_a_heading_is_a_result_not_an_exception():
+    config = SearchConfig(footprint_check_passes=0)
+    pgrid = prepare_grid(open_grid(), config, JACKAL)
+    for start in ((5.05, 0.0), (5.3, 0.0), (-5.05, 0.0), (0.0, 5.2)):
+        plan = plan_path(pgrid, start, (8.0, 0.0), config, start_yaw=0.0, turn_metres_per_radian=0.8)
+        assert plan.status == PlanStatus.START_OUTSIDE
+
+
 def test_of_two_near_equal_routes_the_one_the_robot_faces_is_kept():
     # A wall across the way to the goal; round its south end is 0.6 m shorter than round its north.
     data = np.zeros((100, 100), np.int8)

@@ -226,10 +226,10 @@ def price_turn(pgrid: PlanningGrid, start_xy, yaw: float, metres_per_radian: flo
     res = pgrid.resolution
     rows, cols = pgrid.shape
     row, col = (int(v) for v in pgrid.grid.world_to_cell(start_xy[0], start_xy[1]))
+    if not pgrid.grid.inside(row, col):  # the search reports a robot off the grid; nothing to price
+        return pgrid
     k = int(math.ceil(radius / res))
     r0, r1, c0, c1 = max(row - k, 0), min(row + k + 1, rows), max(col - k, 0), min(col + k + 1, cols)
-    if r0 >= r1 or c0 >= c1:
-        return pgrid
     cy, cx = np.mgrid[r0:r1, c0:c1]
     wx, wy = pgrid.grid.cell_to_world(cy, cx)
     dx, dy = wx - float(start_xy[0]), wy - float(start_xy[1])
