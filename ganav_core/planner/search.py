@@ -116,8 +116,12 @@ def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray
     rr, cc = np.nonzero(border)
     if rr.size == 0:
         return None
-    bx, by = grid.cell_to_world(rr, cc)
-    estimate = cumulative[rr, cc] + np.hypot(float(goal_xy[0]) - bx, float(goal_xy[1]) - by)
+
+    def estimate_of(r, c):
+        x, y = grid.cell_to_world(r, c)
+        return cumulative[r, c] + np.hypot(float(goal_xy[0]) - x, float(goal_xy[1]) - y)
+
+    estimate = estimate_of(rr, cc)
     best = int(np.argmin(estimate))
     # Ray against the rectangle of border-cell centres.
     lo_x, hi_x = grid.origin_x + 0.5 * res, grid.origin_x + (cols - 0.5) * res
@@ -134,11 +138,8 @@ def boundary_cell(pgrid: PlanningGrid, start_xy, goal_xy, cumulative: np.ndarray
     if math.isfinite(t):
         row, col = grid.world_to_cell(sx + max(t, 0.0) * dx, sy + max(t, 0.0) * dy)
         exit_cell = (int(np.clip(row, 0, rows - 1)), int(np.clip(col, 0, cols - 1)))
-        if border[exit_cell]:
-            ex, ey = grid.cell_to_world(*exit_cell)
-            exit_estimate = cumulative[exit_cell] + math.hypot(float(goal_xy[0]) - ex, float(goal_xy[1]) - ey)
-            if exit_estimate <= estimate[best] * (1.0 + ray_tolerance):
-                return exit_cell
+        if border[exit_cell] and estimate_of(*exit_cell) <= estimate[best] * (1.0 + ray_tolerance):
+            return exit_cell
     return int(rr[best]), int(cc[best])
 
 
