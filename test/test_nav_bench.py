@@ -95,6 +95,7 @@ def test_segmenting_trial_counts_false_forbidden_frames():
     assert isinstance(r.outcome, TrialOutcome)
     assert r.frames == stub.calls and abs(stub.calls - (r.sim_time_s * 5 + 1)) <= 1  # 5 Hz from t = 0
     assert r.false_forbidden_frames == (stub.calls + 1) // 2
+    assert 0.0 <= r.selection <= r.group_selection <= 1.0  # the group holds the designed surface and more
     figures = r.to_dict(with_trajectory=False)
     assert figures["forbidden_false_positive"] == pytest.approx(r.false_forbidden_frames / r.frames)
 

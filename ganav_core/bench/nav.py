@@ -146,7 +146,8 @@ def run(args) -> int:
     def progress(done: int, total: int, r) -> None:
         if not args.quiet:
             print(f"[{done}/{total}] {r.scenario} seed {r.seed} {r.planner}: {r.outcome} after {r.sim_time_s:.0f} s "
-                  f"sim, {r.path_length_m:.0f} m, selection {100 * r.selection:.0f} %, {r.wall_time_s:.0f} s wall",
+                  f"sim, {r.path_length_m:.0f} m, selection {100 * r.selection:.0f} % "
+                  f"(by group {100 * r.group_selection:.0f} %), {r.wall_time_s:.0f} s wall",
                   flush=True)
 
     started = time.strftime("%Y-%m-%d %H:%M")

@@ -34,7 +34,9 @@ from ..robots import load_robot
 from ..sim.expert import expert_route, route_point
 from ..sim.nav_metrics import (
     false_forbidden_regions,
+    most_navigable_classes,
     off_surface_classes,
+    same_group_classes,
     trajectory_roughness,
     trajectory_selection,
 )
@@ -62,6 +64,7 @@ class TrialResult:
     straight_distance_m: float = 0.0
     roughness: float = float("nan")
     selection: float = float("nan")
+    group_selection: float = float("nan")  # share on ground of the best surface's terrain group (see below)
     off_surface: dict = field(default_factory=dict)  # RUGD class -> share of the length off the best surface
     frames: int = 0  # camera frames segmented
     false_forbidden_frames: int = 0  # of those, frames with a false forbidden region
@@ -263,6 +266,9 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
     result.path_length_m = path_length(track[:, 1:3])
     result.roughness = trajectory_roughness(track[:, 1:4])
     result.selection = trajectory_selection(world, track[:, 1:3])
+    best = most_navigable_classes(world)
+    result.group_selection = trajectory_selection(
+        world, track[:, 1:3], same_group_classes(best, truth_groups(np.arange(256, dtype=np.uint8))))
     result.off_surface = {k: round(v, 4) for k, v in off_surface_classes(world, track[:, 1:3]).items()}
     result.frames = len(false_regions)
     result.recoveries = nav.recovery.total

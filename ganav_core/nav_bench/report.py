@@ -23,6 +23,7 @@ PAPER_GANAV = {"success": (86, 77, 79, 71), "roughness": (0.098, 0.164, 0.211, 0
                "selection": (98, 96, 94, 81), "forbidden_fp": (0.88, 1.23, 3.17, 7.85)}
 METRICS = (("success", "Success rate (%)"), ("roughness", "Trajectory roughness (1/m, lower is smoother)"),
            ("selection", "Trajectory selection (% of length on the most navigable surface)"),
+           ("group_selection", "Selection by terrain group (% of length on ground grouped with that surface)"),
            ("forbidden_fp", "Forbidden false positives (% of frames)"))
 # Acceptance checks on the means over the scenarios, in points: GA-Nav's margins over elevation only,
 # its gap to ground truth, and forbidden false positives in % of frames.
@@ -42,12 +43,14 @@ def cell_figures(results) -> dict:
     frames = sum(r.frames for r in results)
     segmenting = any(r.planner in SEGMENTING for r in results)
     selection = _mean(r.selection for r in results)
+    group_selection = _mean(r.group_selection for r in results)
     outcomes = {o: sum(r.outcome == o for r in results) for o in TrialOutcome if any(r.outcome == o for r in results)}
     return {
         "trials": n,
         "success": 100.0 * sum(r.success for r in results) / n if n else None,
         "roughness": _mean(r.roughness for r in results),
         "selection": None if selection is None else 100.0 * selection,
+        "group_selection": None if group_selection is None else 100.0 * group_selection,
         "forbidden_fp": (100.0 * sum(r.false_forbidden_frames for r in results) / frames
                          if segmenting and frames else None),
         "frames": frames,
@@ -105,9 +108,10 @@ def table_rows(run: BenchmarkRun, summary: dict, missing_segformer: str | None =
     columns = run.scenarios
     for metric, title in METRICS:
         rows = []
-        paper = [PAPER_GANAV[metric][PAPER_SCENARIOS.index(s)] if s in PAPER_SCENARIOS else None for s in columns]
-        paper_mean = _mean(paper)
-        rows.append(["paper: GA-Nav (real robot)"] + [_fmt(metric, v) for v in paper] + [_fmt(metric, paper_mean)])
+        if metric in PAPER_GANAV:  # the paper has no figure by terrain group
+            paper = [PAPER_GANAV[metric][PAPER_SCENARIOS.index(s)] if s in PAPER_SCENARIOS else None for s in columns]
+            rows.append(["paper: GA-Nav (real robot)"] + [_fmt(metric, v) for v in paper]
+                        + [_fmt(metric, _mean(paper))])
         for p in run.planners:
             if metric == "forbidden_fp" and p not in SEGMENTING:
                 continue

@@ -29,6 +29,15 @@ def most_navigable_classes(world: World, min_share: float = 0.1) -> np.ndarray:
     return np.zeros(0, np.uint8)
 
 
+def same_group_classes(classes: np.ndarray, class_groups: np.ndarray) -> np.ndarray:
+    """RUGD class ids in the terrain group(s) of `classes` under `class_groups` (a 256-entry table
+    RUGD class id -> group id, 255 ignored): the walkway's concrete brings every surface its grouping
+    ranks with it (asphalt in GA-Nav's `smooth`), so a road as smooth as the walkway counts."""
+    table = np.asarray(class_groups).reshape(-1)[:256]
+    groups = np.setdiff1d(table[np.asarray(classes, np.int64)], [255])
+    return np.flatnonzero(np.isin(table, groups)).astype(np.uint8)
+
+
 def off_surface_classes(world: World, xy: np.ndarray, classes: np.ndarray | None = None) -> dict[str, float]:
     """Where the driven length off the most navigable surface went: RUGD class name -> share (0..1) of
     the whole driven length (segment midpoints), largest first. With `trajectory_selection` the shares
