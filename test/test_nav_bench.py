@@ -183,6 +183,17 @@ def test_summary_figures_and_targets_by_hand(tmp_path):
     assert "(4 recovery behaviours)" in format_outcomes(run, summary)
 
 
+def test_elevation_only_is_scored_by_the_checkpoint_grouping(tmp_path):
+    out = tmp_path / "nav.json"
+    assert main(["bench", "nav", "--scenarios", "trail", "--trials", "1", "--planners", "elevation",
+                 "--goal-fraction", "0.05", "--json", str(out), "--quiet"]) == 0
+    doc = json.loads(out.read_text())
+    # rugd_6 ranks the trail's dirt with grass, so its group figure would count the verge as trail
+    assert doc["truth_grouping"] == load_checkpoint(SHIPPED_CHECKPOINT).meta["grouping"]["name"] != "rugd_6"
+    r = doc["trial_results"][0]
+    assert 0.0 <= r["selection"] <= r["group_selection"] <= 1.0
+
+
 def test_cli_runs_one_ground_truth_trial_with_figures_in_range(tmp_path, capsys):
     out = tmp_path / "nav.json"
     assert main(["bench", "nav", "--scenarios", "walkway", "--trials", "1", "--planners", "truth",

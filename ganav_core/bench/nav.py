@@ -62,7 +62,7 @@ def build_run_inputs(args):
     """(planners, segmenter specs, TrialConfig, note for a missing segformer, truth grouping) from the arguments."""
     from ..config import load_config
     from ..inference import default_checkpoint
-    from ..nav_bench.config import GANAV, PLANNERS, SEGFORMER, TRUTH, TrialConfig
+    from ..nav_bench.config import ELEVATION, GANAV, PLANNERS, SEGFORMER, TRUTH, TrialConfig
     from ..nav_bench.runner import SegmenterSpec, check_choices
 
     planners = args.planners or [p for p in PLANNERS if p != SEGFORMER or args.segformer_checkpoint]
@@ -84,7 +84,9 @@ def build_run_inputs(args):
         specs[planner] = SegmenterSpec(str(path), args.backend, args.threads,
                                        input_size=(config.camera_height, config.camera_width))
     missing = None if SEGFORMER in planners else NO_SEGFORMER
-    return planners, specs, config, missing, truth_grouping(args) if TRUTH in planners else None
+    # The truth planner drives on that grouping; elevation only is scored by it (selection by group).
+    grouped = TRUTH in planners or ELEVATION in planners
+    return planners, specs, config, missing, truth_grouping(args) if grouped else None
 
 
 def latency_settings(value: str) -> dict:

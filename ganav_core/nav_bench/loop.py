@@ -119,8 +119,9 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
               config: TrialConfig = TrialConfig(), truth_grouping: Grouping | None = None) -> TrialResult:
     """Drive one trial to its end (goal, collision, water, no path, stuck or time limit).
 
-    `truth_grouping` groups the renderer's RUGD classes for the ground-truth planner (default
-    rugd_6); a segmenting planner is scored against its own checkpoint's grouping.
+    `truth_grouping` groups the renderer's RUGD classes for the ground-truth planner and for the
+    elevation-only planner's selection by group (default rugd_6); a segmenting planner is scored
+    against its own checkpoint's grouping.
     """
     if source not in PLANNERS:
         raise GanavError(f"nav bench: unknown planner {source!r}; use one of {', '.join(PLANNERS)}")
