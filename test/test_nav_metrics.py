@@ -32,14 +32,18 @@ def test_selection_weights_by_length():
     assert path_length([[0, 0], [3, 4], [3, 5]]) == 6.0
 
 
-def test_off_surface_length_is_split_by_class_and_adds_up_with_selection():
-    class Bands:  # concrete (22) for x < 0, asphalt (9) for 0 <= x < 2, grass (2) beyond
-        @staticmethod
-        def class_at(x, y):
-            x = np.asarray(x)
-            return np.where(x < 0, 22, np.where(x < 2, 9, 2))
+class Bands:  # concrete (22) for x < 0, asphalt (9) for 0 <= x < 2, grass (2) beyond
+    @staticmethod
+    def class_at(x, y):
+        x = np.asarray(x)
+        return np.where(x < 0, 22, np.where(x < 2, 9, 2))
 
-    xy = np.array([[-3.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [5.0, 0.0]])  # midpoints: -2, 0, 3 at 2, 2, 4 m
+
+BANDS_TRACK = np.array([[-3.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [5.0, 0.0]])  # 2 m concrete, 2 m asphalt, 4 m grass
+
+
+def test_off_surface_length_is_split_by_class_and_adds_up_with_selection():
+    xy = BANDS_TRACK
     off = off_surface_classes(Bands(), xy, np.array([22]))
     assert off == {"grass": 4.0 / 8.0, "asphalt": 2.0 / 8.0}
     assert list(off) == ["grass", "asphalt"]  # largest first
@@ -48,18 +52,12 @@ def test_off_surface_length_is_split_by_class_and_adds_up_with_selection():
 
 
 def test_group_share_counts_a_road_grouped_with_the_walkway():
-    class Bands:  # concrete (22) for x < 0, asphalt (9) for 0 <= x < 2, grass (2) beyond
-        @staticmethod
-        def class_at(x, y):
-            x = np.asarray(x)
-            return np.where(x < 0, 22, np.where(x < 2, 9, 2))
-
     table = np.full(256, 255, np.uint8)
     table[[22, 9]] = 1  # concrete and asphalt smooth
     table[2] = 2  # grass rough
     table[7] = 1  # another smooth class (not on the route) comes with the group
     assert same_group_classes(np.array([22]), table).tolist() == [7, 9, 22]
-    xy = np.array([[-3.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [5.0, 0.0]])  # 2 m concrete, 2 m asphalt, 4 m grass
+    xy = BANDS_TRACK
     assert trajectory_selection(Bands(), xy, same_group_classes(np.array([22]), table)) == 4.0 / 8.0
     table[9] = 2  # a grouping that ranks asphalt with grass leaves the road off
     assert trajectory_selection(Bands(), xy, same_group_classes(np.array([22]), table)) == 2.0 / 8.0
