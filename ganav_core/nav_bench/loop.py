@@ -64,7 +64,7 @@ class TrialResult:
     straight_distance_m: float = 0.0
     roughness: float = float("nan")
     selection: float = float("nan")
-    group_selection: float = float("nan")  # share on ground of the best surface's terrain group (see below)
+    group_selection: float = float("nan")  # share on ground in the best surface's terrain group (same_group_classes)
     off_surface: dict = field(default_factory=dict)  # RUGD class -> share of the length off the best surface
     frames: int = 0  # camera frames segmented
     false_forbidden_frames: int = 0  # of those, frames with a false forbidden region
@@ -266,11 +266,11 @@ def run_trial(scenario: str, seed: int, robot: str = "jackal", source: str = ELE
     result.sim_time_s = float(track[-1, 0])
     result.path_length_m = path_length(track[:, 1:3])
     result.roughness = trajectory_roughness(track[:, 1:4])
-    result.selection = trajectory_selection(world, track[:, 1:3])
     best = most_navigable_classes(world)
+    result.selection = trajectory_selection(world, track[:, 1:3], best)
     result.group_selection = trajectory_selection(
         world, track[:, 1:3], same_group_classes(best, truth_groups(np.arange(256, dtype=np.uint8))))
-    result.off_surface = {k: round(v, 4) for k, v in off_surface_classes(world, track[:, 1:3]).items()}
+    result.off_surface = {k: round(v, 4) for k, v in off_surface_classes(world, track[:, 1:3], best).items()}
     result.frames = len(false_regions)
     result.recoveries = nav.recovery.total
     result.false_forbidden_frames = int(np.count_nonzero(np.asarray(false_regions) > 0))
