@@ -48,6 +48,7 @@ setup(
         ],
         "test": [
             "pytest>=7",
+            "pytest-timeout>=2.1",
             "ruff>=0.6",
             "transformers>=4.40",
             "torchmetrics>=1.0",

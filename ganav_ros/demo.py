@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import math
 import shutil
-import threading
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -23,6 +22,7 @@ import numpy as np
 from ganav_core.errors import GanavError
 
 from .launcher import Stack, stack_spec
+from .tool_node import BackgroundSpin
 
 DEMO_PRODUCTS = {"metadata.yaml", "summary.png", "summary.json"}  # plus <out name>.mcap
 # Every topic of the run, with its type (the recorder subscribes before the nodes start).
@@ -92,8 +92,7 @@ class _Watcher:
                                       latched)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self._thread.start()
+        self._spinner = BackgroundSpin(self.executor)
 
     def _pose(self, msg) -> None:
         p = msg.pose.pose.position
@@ -111,7 +110,7 @@ class _Watcher:
         import rclpy
 
         self.recorder.close()
-        self.executor.shutdown()
+        self._spinner.stop()
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
         return dict(self.recorder.counts)

@@ -56,6 +56,7 @@ from ganav_core.errors import GanavError
 from ganav_core.paths import params_dir
 
 from .dds import DEMO_DOMAIN_ID, pin_to_localhost, profile_environment
+from .tool_node import BackgroundSpin
 
 STAMP = struct.Struct("<iI")  # builtin_interfaces/Time right after the 4-byte CDR encapsulation header
 PROFILE_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
@@ -206,8 +207,7 @@ class Probe:
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 50)
         self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
         self.executor.add_node(n)
-        self._spin = threading.Thread(target=self.executor.spin, daemon=True)
-        self._spin.start()
+        self._spinner = BackgroundSpin(self.executor)
 
     def _on_diagnostics(self, msg) -> None:
         stamp = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
@@ -289,7 +289,7 @@ class Probe:
     def close(self) -> None:
         import rclpy
 
-        self.executor.shutdown()
+        self._spinner.stop()
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
 

@@ -20,6 +20,34 @@ def interrupt_on(*signals: int):
     return lambda: [signal.signal(s, h if h is not None else signal.SIG_DFL) for s, h in previous.items()]
 
 
+class BackgroundSpin:
+    """Spins `executor` in a daemon thread until `stop()`, which returns only once the thread has left
+    the executor. rclpy's own `Executor.shutdown()` does not wait for a spinning thread, and a thread
+    still inside `spin_once` while its node and context are destroyed can abort the process or spin
+    at full CPU forever, starving the thread that is trying to shut it down."""
+
+    def __init__(self, executor) -> None:
+        self.executor = executor
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        from rclpy.executors import ExternalShutdownException, ShutdownException
+
+        context = self.executor.context
+        while not self._stop.is_set() and context.ok():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except (ExternalShutdownException, ShutdownException):
+                break
+
+    def stop(self, timeout: float = 5.0) -> None:
+        self._stop.set()
+        self._thread.join(timeout)
+        self.executor.shutdown(timeout_sec=timeout)
+
+
 class SpunNode:
     """`spun = SpunNode("ganav_replay"); spun.node...; spun.close()`.
 
@@ -37,13 +65,11 @@ class SpunNode:
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self._spinner = threading.Thread(target=self.executor.spin, daemon=True)
-        self._spinner.start()
+        self._spinner = BackgroundSpin(self.executor)
 
     def close(self) -> None:
         import rclpy
 
-        self.executor.shutdown()
-        self._spinner.join(5.0)  # a spin thread still waiting when the context goes aborts the process
+        self._spinner.stop()
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)

@@ -11,6 +11,7 @@ import threading
 import time
 
 from ganav_ros.dds import DEFAULT_RMW, apply, pinned_environment
+from ganav_ros.tool_node import BackgroundSpin
 
 _counter = itertools.count()
 
@@ -69,13 +70,12 @@ class Peer:
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
-        self._thread.start()
+        self._spinner = BackgroundSpin(self.executor)
 
     def close(self) -> None:
         import rclpy
 
-        self.executor.shutdown()
+        self._spinner.stop()
         self.node.destroy_node()
         rclpy.shutdown(context=self.context)
 
