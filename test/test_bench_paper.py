@@ -159,7 +159,14 @@ def test_records_let_a_fresh_clone_report_runs_trained_elsewhere_and_only_for_th
 
     args = ["--rounds", "0", "--workers", "0"]
     here = tmp_path / "here.md"
+    (results / "r32_seed0.json").write_text(json.dumps({**record, "recorded_utc": "2000-01-01 00:00"}))
+    recorded = (results / "r32_seed0.json").read_bytes()
     assert main(["bench", "paper", "report", "--plan", str(plan_path), "--out", str(here), *args]) == 0
+    assert (results / "r32_seed0.json").read_bytes() == recorded  # its checkpoint's record: left as it was
+    # A record of another checkpoint (the run was trained again) is scored and written again.
+    (results / "r32_seed0.json").write_text(json.dumps({**record, "checkpoint_sha256": "0" * 64}))
+    assert main(["bench", "paper", "report", "--plan", str(plan_path), "--out", str(here), *args]) == 0
+    assert json.loads((results / "r32_seed0.json").read_text())["checkpoint_sha256"] == sha256(final)
     shutil.rmtree(tmp_path / "runs")  # a fresh clone: no weights, only the records
     fresh = tmp_path / "fresh.md"
     assert main(["bench", "paper", "report", "--plan", str(plan_path), "--out", str(fresh), *args]) == 0

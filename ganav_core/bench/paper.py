@@ -14,7 +14,7 @@ from pathlib import Path
 
 from ..errors import GanavError
 from .paper_plan import ROWS, PaperPlan, load_plan, run_dir, selected, train_plan
-from .paper_record import load_record, write_record
+from .paper_record import load_record, sha256, write_record
 
 DEFAULT_PLAN = "params/paper/synthetic.yaml"
 RUNTIME_SIZE = (300, 375)  # the paper's RUGD crop (H, W); its runtime table's own input is 688 x 550
@@ -191,11 +191,15 @@ def build_report(plan: PaperPlan, rows=None, seeds=None, max_images=None, worker
               "notes": plan.notes.read_text().strip() if plan.notes else None}
     for row, seed in selected(plan, rows, seeds):
         final = run_dir(plan, row, seed) / "final.pt"
-        if final.is_file():
+        record, why = load_record(plan, row, seed, max_images)
+        if final.is_file() and (record is None or record["checkpoint_sha256"] != sha256(final)):
             log(f"scoring {row} seed {seed}")
             run = score_run(plan, row, seed, max_images, workers, device)
+        elif final.is_file():  # its record is this checkpoint's: kept as it is, date included
+            log(f"{row} seed {seed}: from its record")
+            run = {"checkpoint": str(final), "sets": {n: record["sets"][n]["result"] for n in plan.test_sets},
+                   "rocket": record["rocket"], "recorded_utc": record["recorded_utc"]}
         else:
-            record, why = load_record(plan, row, seed, max_images)
             if record is None:
                 report["missing"].append({"row": row, "seed": seed, "checkpoint": str(final),
                                           **({"why": why} if why else {})})
