@@ -12,6 +12,8 @@ from ganav_core.costmap.rolling import keep_radius, lidar_blind_radius
 from ganav_core.geometry import base_from_lidar, planar_pose_matrix
 from ganav_core.robots import load_robot
 
+S = 1_000_000_000
+
 JACKAL = load_robot("jackal")
 LOW_BOX = (3.0, 3.3, -0.15, 0.15, 0.15)  # 0.15 m tall: below the lowest beam within 1.49 m
 BEHIND = (-4.3, -4.0, -0.15, 0.15, 0.3)  # seen from the start, beyond the scanner's range later
@@ -82,12 +84,44 @@ def test_a_mask_that_scrolls_the_window_never_publishes_the_elevation_of_the_old
     costmap.update_scan(points, 1_000_000_000, odom_T_base)
     before = costmap.layer("fused")
     mask = np.full((JACKAL.camera.height, JACKAL.camera.width), 255, np.uint8)  # nothing seen
-    costmap.update_mask(mask, 1_100_000_000, planar_pose_matrix(0.35, 0.0, 0.0))  # 3 cells on
+    costmap.update_mask(mask, 1_100_000_000, planar_pose_matrix(1.55, 0.0, 0.0))  # 15 cells on: past the slack
     after = costmap.layer("fused")
     costmap._terms = None  # the oracle: the same window with the terms computed afresh
     assert np.array_equal(after, costmap.layer("fused"))
     box = np.argwhere(before == before.max())
-    assert before.max() > 0 and np.array_equal(np.argwhere(after == before.max()), box - [0, 3])
+    assert before.max() > 0 and np.array_equal(np.argwhere(after == before.max()), box - [0, 15])
+
+
+def test_a_mask_posed_behind_the_last_scan_leaves_the_window_and_its_elevation_terms_alone(monkeypatch):
+    # A mask is posed at its camera frame, a segmentation time behind the scan that centred the
+    # window: within the slack (1 m here) it neither scrolls the window nor makes the terms be
+    # computed again, so its costmap is a fusion away. The scan computed them (once).
+    import ganav_core.costmap.rolling as rolling
+
+    costmap = Costmap(CostmapConfig(decay_time=30.0), robot=JACKAL)
+    calls = []
+    real = rolling.terrain_terms
+    monkeypatch.setattr(rolling, "terrain_terms", lambda *a, **k: calls.append(1) or real(*a, **k))
+    scan_pose = planar_pose_matrix(0.95, 0.0, 0.0)
+    costmap.update_scan(np.zeros((0, 3)), 1 * S, planar_pose_matrix(0.0, 0.0, 0.0))
+    points = cast(scan_pose @ base_from_lidar(JACKAL.lidar_mount), boxes=[LOW_BOX], max_range=3.5)
+    costmap.update_scan(points, 2 * S, scan_pose)
+    assert len(calls) == 2
+    origin = costmap.window.geometry
+    expected = costmap.layer("fused")
+    mask = np.full((JACKAL.camera.height, JACKAL.camera.width), 255, np.uint8)  # nothing seen
+    costmap.update_mask(mask, 2 * S + 1, planar_pose_matrix(0.30, 0.05, 0.0))  # 0.65 m behind the scan
+    assert costmap.window.geometry == origin and len(calls) == 2
+    assert np.array_equal(costmap.layer("fused"), expected) and len(calls) == 2
+    # A mask with the LiDAR silent for longer than the slack still takes the window along.
+    costmap.update_mask(mask, 3 * S, planar_pose_matrix(2.2, 0.0, 0.0))
+    assert costmap.window.geometry.origin_col == origin.origin_col + 13
+    # LiDAR cells expire at a scan, not at a mask: the mask keeps the terms it is fused with.
+    known, made = int((costmap.layer("elevation") >= 0).sum()), len(calls)
+    costmap.update_mask(mask, 40 * S, planar_pose_matrix(2.2, 0.0, 0.0))  # 38 s after the scan
+    assert len(calls) == made and int((costmap.layer("elevation") >= 0).sum()) == known > 0
+    costmap.update_scan(np.zeros((0, 3)), 41 * S, planar_pose_matrix(2.2, 0.0, 0.0))
+    assert 0 < int((costmap.layer("elevation") >= 0).sum()) < known  # the keep disc's stay
 
 
 def test_clearing_never_forgets_what_the_lidar_cannot_see_again_beside_the_robot():

@@ -43,6 +43,9 @@ from .semantic import NOT_SEEN, SemanticProjector
 from .window import RollingWindow
 
 LAYER_NAMES = ("fused", "semantic", "elevation")
+# A mask moves the window only when its pose is further than this share of the window from the
+# middle cell (1 m of the default 20 m): within it the window stays where the scans put it.
+MASK_RECENTRE_SLACK = 0.05
 
 # Azimuths sampled when finding where a (possibly tilted) LiDAR's lowest beam meets the ground.
 _BLIND_AZIMUTHS = 72
@@ -157,11 +160,18 @@ class Costmap:
         if pose.shape != (4, 4) or not np.all(np.isfinite(pose)):
             raise InputRejected("pose", "the robot pose must be a finite 4x4 transform")
         self.stamp_ns = max(self.stamp_ns, int(stamp_ns))
-        if any(self.window.recentre(pose[0, 3], pose[1, 3])):
+        # A mask is posed at its camera frame, a segmentation time behind the newest scan: re-centring
+        # on it would move the window back and forth between masks and scans, and each move throws
+        # away the elevation terms the mask's costmap needs. Scans keep the window on the robot; a
+        # mask moves it only when no scan has (beyond the slack, as with a silent LiDAR).
+        slack = 0 if what == "scan" else int(self.config.cells * MASK_RECENTRE_SLACK)
+        if any(self.window.recentre(pose[0, 3], pose[1, 3], slack)):
             self._terms = None  # cached in the old window's cells
-        self._decay()
+        self._decay(elevation=what == "scan")
 
-    def _decay(self) -> None:
+    def _decay(self, elevation: bool = True) -> None:
+        """Forget the semantic cells (and with `elevation`, the LiDAR cells) older than decay_time.
+        Elevation goes at the next scan: a mask never invalidates the elevation terms it is fused with."""
         decay = self.config.decay_time
         if decay <= 0:
             return
@@ -169,7 +179,8 @@ class Costmap:
         w = self.window
         stale = (w["semantic_stamp"] < before) & ~self._keep
         w["semantic"][stale] = UNKNOWN
-        self._forget((w["elevation_stamp"] < before) & (w["count"] > 0) & ~self._keep)
+        if elevation:
+            self._forget((w["elevation_stamp"] < before) & (w["count"] > 0) & ~self._keep)
 
     def _forget(self, cells: np.ndarray) -> None:
         """Drop the elevation statistics of these cells (their stamps stay: they count as stale)."""
@@ -228,7 +239,10 @@ class Costmap:
         z_in = z[inside]
         under = self._below_clearance(flat, z_in, before)
         ElevationStats.merge(self.window.layers, flat[under], z_in[under], stamp_ns * 1e-9, before)
+        # Computed here, once per scan, so the costmap after the next mask is only a fusion away; the
+        # obstacle hysteresis steps once per scan whoever reads the terms.
         self._terms = None
+        self.elevation_terms()
         return ScanSummary(received=len(points), kept=int(bx.size), in_window=int(flat.size), non_finite=non_finite)
 
     def _below_clearance(self, flat: np.ndarray, z: np.ndarray, stale_before: float) -> np.ndarray:

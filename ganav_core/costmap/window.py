@@ -91,10 +91,13 @@ class RollingWindow:
         for name, layer in self.layers.items():
             layer.fill(self._fills[name])
 
-    def recentre(self, x: float, y: float) -> tuple[int, int]:
-        """Move the window so (x, y) is in its middle cell; returns the (row, col) shift in cells."""
+    def recentre(self, x: float, y: float, slack: int = 0) -> tuple[int, int]:
+        """Move the window so (x, y) is in its middle cell, unless that is at most `slack` cells away
+        along both axes; returns the (row, col) shift in cells."""
         row0, col0 = centred_origin(x, y, self.resolution, self.rows, self.cols)
         d_row, d_col = row0 - self.geometry.origin_row, col0 - self.geometry.origin_col
+        if max(abs(d_row), abs(d_col)) <= slack:
+            return 0, 0
         if d_row or d_col:
             for name in list(self.layers):
                 self.layers[name] = shift_array(self.layers[name], d_row, d_col, self._fills[name])
