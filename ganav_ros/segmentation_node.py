@@ -106,8 +106,10 @@ class SegmentationNode(Node):
         rgb = self._convert(msg)
         start = time.perf_counter()
         mask = self.segmenter(rgb)
-        inference = time.perf_counter() - start
+        done = time.perf_counter()
+        inference = done - start
         self._groups_pub.publish(conversions.mask_to_image(mask, msg.header))
+        publish = time.perf_counter() - done
         now = self.get_clock().now()
         if self._overlay_pub is not None and time.monotonic() - self._last_overlay >= 1.0 / self.cfg.overlay_rate:
             self._last_overlay = time.monotonic()
@@ -116,7 +118,8 @@ class SegmentationNode(Node):
         # end_to_end: from the camera stamp (meaningful on live or /clock time); in_node: from receipt.
         stamp = conversions.stamp_to_seconds(msg.header.stamp)
         self.health.on_output(inference=inference, in_node=time.perf_counter() - received,
-                              end_to_end=now.nanoseconds * 1e-9 - stamp, wait=begun - received, decode=start - begun)
+                              end_to_end=now.nanoseconds * 1e-9 - stamp, wait=begun - received, decode=start - begun,
+                              publish=publish)
 
     def _publish_diagnostics(self) -> None:
         snap = self.health.snapshot()

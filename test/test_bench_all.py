@@ -126,16 +126,17 @@ def test_the_latency_budget_splits_the_measured_legs_by_the_nodes_own_timings():
     figures = {"camera_to_groups": {"median_ms": 200.0}, "groups_to_costmap": {"median_ms": 30.0},
                "costmap_to_cmd_vel": {"median_ms": 9.0}, "camera_to_cmd_vel": {"median_ms": 240.0}}
     segmentation = {"inference.median_ms": "120", "in_node.median_ms": "190", "wait.median_ms": "50",
-                    "decode.median_ms": "15"}
+                    "decode.median_ms": "15", "publish.median_ms": "0.5"}  # the mask publish, timed in the node
     budget = latency_budget(figures, segmentation, {"mask_update.median_ms": "4", "publish.median_ms": "6"},
                             {"control.median_ms": "2"})
     assert budget["stages_ms"] == {"camera and mask transport": 10.0, "wait for the segmenter": 50.0,
-                                   "decode": 15.0, "inference": 120.0, "mask publish": 5.0,
+                                   "decode": 15.0, "inference": 120.0, "mask publish": 0.5,
                                    "projection and fusion": 4.0, "costmap publish": 6.0,
                                    "mask and costmap transport": 20.0, "control": 2.0, "command transport": 7.0}
     assert budget["ratio_to_inference"] == 2.0
     missing = latency_budget(figures, {"inference.median_ms": "120"}, {}, {})
     assert missing["stages_ms"]["control"] is None and missing["stages_ms"]["command transport"] is None
+    assert missing["stages_ms"]["mask publish"] is None
 
 
 def test_latency_drift_by_hand():

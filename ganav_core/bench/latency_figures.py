@@ -112,12 +112,13 @@ def _number(values: dict, key: str) -> float | None:
 def latency_budget(figures: dict, segmentation: dict, costmap: dict, planner: dict) -> dict:
     """Where a frame's time goes, in median ms: the probe's arrival times (camera stamp -> group mask ->
     costmap -> /cmd_vel) split by the nodes' own timings from their /diagnostics (the segmentation
-    node's wait for the frame before, decode and inference and its whole in-node time, the mask's
-    projection and fusion, the costmap's publish, the controller).
+    node's wait for the frame before, decode, inference, mask publish and its whole in-node time, the
+    mask's projection and fusion, the costmap's publish, the controller).
     Medians of separate stages need not add up exactly; a stage a node did not report is None."""
     inference = _number(segmentation, "inference.median_ms")
     in_node = _number(segmentation, "in_node.median_ms")
     wait, decode = _number(segmentation, "wait.median_ms"), _number(segmentation, "decode.median_ms")
+    mask_publish = _number(segmentation, "publish.median_ms")  # None from a node that does not time it
     mask_update = _number(costmap, "mask_update.median_ms")
     publish = _number(costmap, "publish.median_ms")
     control = _number(planner, "control.median_ms")
@@ -131,7 +132,7 @@ def latency_budget(figures: dict, segmentation: dict, costmap: dict, planner: di
               "wait for the segmenter": wait,
               "decode": decode,
               "inference": inference,
-              "mask publish": minus(in_node, wait, decode, inference) if wait is not None else None,
+              "mask publish": mask_publish,
               "projection and fusion": mask_update,
               "costmap publish": publish,
               "mask and costmap transport": minus(to_costmap, mask_update, publish),
