@@ -42,6 +42,7 @@ class StreamHealth:
 
     def __init__(self, window: int = 200, clock=time.monotonic) -> None:
         self.clock = clock
+        self.window = window  # samples behind each latency figure and the output rate
         self.received = 0
         self.processed = 0
         self.dropped = 0  # replaced by a newer input before processing started
@@ -76,7 +77,11 @@ class StreamHealth:
         self.processed += 1
         self._done_times.append(self.clock())
         for name, value in latencies_s.items():
-            self.latencies.setdefault(name, LatencyWindow()).add(value)
+            self.add_latency(name, value)
+
+    def add_latency(self, name: str, seconds: float) -> None:
+        """One sample of a latency that is not tied to an output (a publish, a control step)."""
+        self.latencies.setdefault(name, LatencyWindow(self.window)).add(seconds)
 
     def rate_hz(self) -> float:
         t = self._done_times

@@ -37,7 +37,7 @@ from ganav_core.costmap import (
 )
 from ganav_core.frames import SensorFrames
 from ganav_core.geometry import pose_matrix
-from ganav_core.monitor import DiagnosticLevel, LatencyWindow, StreamHealth
+from ganav_core.monitor import DiagnosticLevel, StreamHealth
 from ganav_core.planner.schedule import PublishGate
 from ganav_core.robots import LENS_MODELS, RobotProfile, load_robot
 
@@ -70,7 +70,7 @@ class CostmapNode(Node):
         self._lens_reported = False
         poses = PoseBuffer(cfg.pose_buffer, cfg.max_pose_gap, 1.5 * robot.max_linear_velocity, cfg.jump_tolerance)
         self.associator = SensorAssociator(poses, cfg.clock_skew_limit, camera_ready=not cfg.camera_info_topic)
-        self.health = StreamHealth()
+        self.health = StreamHealth(cfg.stats_window)
         self.last_done = {"mask": None, "scan": None}  # monotonic time of the last integration
         self.dirty = False
         self.non_finite_points = 0
@@ -300,7 +300,7 @@ class CostmapNode(Node):
             pub.publish(cost_grid_to_occupancy_grid(self.costmap.grid(name)))
         took = time.perf_counter() - start
         self.publish_gate.published(now, took)
-        self.health.latencies.setdefault("publish", LatencyWindow()).add(took)
+        self.health.add_latency("publish", took)
 
     def _publish_diagnostics(self) -> None:
         snap = self.health.snapshot()

@@ -105,6 +105,13 @@ class StackBenchConfig:
         if self.phase_s <= 0 or self.rounds < 1 or self.warmup_s < 0:
             raise GanavError("--phase must be positive, --rounds at least 1, --warmup not negative")
 
+    @property
+    def stats_window(self) -> int:
+        """Every node's latency figures cover its last this many samples: two thirds of what a phase
+        holds at the lowest rate (at most 40, at least the nodes' minimum of 10), so the figures read
+        at the end of a phase are that phase's alone."""
+        return max(10, min(40, int(self.phase_s * min(self.rates_hz) / 1.5)))
+
     def expected_s(self) -> float:
         """An upper bound of one run's length, for the parent's time-out."""
         phases = self.rounds * len(self.rates_hz) * (self.phase_s + self.settle_s + 3.0)
@@ -257,6 +264,12 @@ class Probe:
         with self._lock:
             return dict(self.segmentation[-1][1]) if self.segmentation else {}
 
+    def latest_node_values(self) -> dict[str, dict[str, str]]:
+        """The costmap's and planner's latest /diagnostics values ({} for one not heard yet)."""
+        with self._lock:
+            return {"costmap": dict(self.node_values.get(COSTMAP_STATUS, {})),
+                    "planner": dict(self.node_values.get(PLANNER_STATUS, {}))}
+
     def publish(self, key: str, stamp_ns: int) -> None:
         self.pubs[key].publish(_restamp(self.templates[key], stamp_ns))
 
@@ -312,9 +325,9 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
     cfg.check()
     camera = CAMERAS[camera_name]
     templates = _templates(cfg.robot, camera)
-    seg_params = {**cfg.segmentation, "compressed": camera.encoding == "jpeg",
-                  "diagnostics_rate": cfg.diagnostics_rate_hz}
-    overrides = {"segmentation_node": seg_params, "costmap_node": {}, "planner_node": {}}
+    every_node = {"diagnostics_rate": cfg.diagnostics_rate_hz, "stats_window": cfg.stats_window}
+    seg_params = {**cfg.segmentation, "compressed": camera.encoding == "jpeg", **every_node}
+    overrides = {"segmentation_node": seg_params, "costmap_node": every_node, "planner_node": every_node}
     dds_lines: dict[str, str] = {}
 
     def echo(line: str) -> None:  # "[node] [INFO] [...] [node]: DDS: domain ..."
@@ -375,7 +388,9 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
             for rate in rates:
                 first, last = probe.drive(rate, cfg.phase_s)
                 after = pause()
-                phases.append((rate, first, last, before, after))
+                # the nodes' figures now cover this phase's frames alone (stats_window)
+                nodes = {"segmentation": probe.latest_segmentation(), **probe.latest_node_values()}
+                phases.append((rate, first, last, before, after, nodes))
                 before = after
                 check()
         probe.drive(rates[0], 1.5, camera=False)  # the last frames' way to /cmd_vel
@@ -386,13 +401,18 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
         watcher.join()
         stack.stop()
     results = []
-    for rate, first, last, before, after in phases:
+    last_nodes = {}
+    for rate, first, last, before, after, nodes in phases:
         figures = phase_figures(probe.frames, probe.groups, probe.costmaps, probe.commands, first, last)
         results.append({"rate_hz": rate, **figures, **loss_figures(figures["frames"], before, after)})
+        last_nodes[rate] = nodes
     by_rate = {str(rate): merge_phases([r for r in results if r["rate_hz"] == rate]) for rate in rates}
+    for rate in rates:  # the nodes' own timings from the end of the rate's last phase
+        nodes = last_nodes[rate]
+        by_rate[str(rate)]["budget"] = latency_budget(by_rate[str(rate)], nodes["segmentation"],
+                                                      nodes["costmap"], nodes["planner"])
+        by_rate[str(rate)]["nodes"] = nodes
     costmap_values, planner_values = (probe.node_values.get(k, {}) for k in (COSTMAP_STATUS, PLANNER_STATUS))
-    for figures in by_rate.values():
-        figures["budget"] = latency_budget(figures, final, costmap_values, planner_values)
     return {"robot": cfg.robot, "camera": camera_name, "encoding": camera.encoding, "width": camera.width,
             "height": camera.height, "image_bytes": len(templates["image"]),
             "profile": "with" if profile_file else "without", "profiles_file": profile_file,

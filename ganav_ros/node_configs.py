@@ -37,6 +37,8 @@ class SegmentationNodeConfig:
     queue_depth: int = field(default=1, metadata={"min": 1, "max": 100})
     diagnostics_rate: float = field(default=1.0, metadata={"min": 0.1})
     stale_after: float = field(default=2.0, metadata={"min": 0.0})  # s without input -> STALE
+    # samples behind each /diagnostics latency figure and rate (the last N); small for a benchmark's short phases
+    stats_window: int = field(default=200, metadata={"min": 10, "max": 100000})
 
 
 @dataclass(frozen=True)
@@ -72,6 +74,8 @@ class CostmapNodeConfig:
     tf_timeout: float = field(default=3.0, metadata={"min": 0.1, "max": 60.0})  # s for those lookups together
     diagnostics_rate: float = field(default=1.0, metadata={"min": 0.1})
     stale_after: float = field(default=2.0, metadata={"min": 0.0})  # s without input -> STALE
+    # samples behind each /diagnostics latency figure and rate (the last N); small for a benchmark's short phases
+    stats_window: int = field(default=200, metadata={"min": 10, "max": 100000})
 
 
 @dataclass(frozen=True)
@@ -96,6 +100,8 @@ class PlannerNodeConfig:
     input_timeout: float = field(default=0.5, metadata={"min": 0.01, "max": 60.0})  # s: older inputs stop the robot
     idle_zero_commands: int = field(default=5, metadata={"min": 1, "max": 100})  # zeros sent on going idle
     diagnostics_rate: float = field(default=1.0, metadata={"min": 0.1, "max": 50.0})  # Hz
+    # samples behind each /diagnostics latency figure and rate (the last N); small for a benchmark's short phases
+    stats_window: int = field(default=200, metadata={"min": 10, "max": 100000})
     planner: PlannerConfig = field(default_factory=PlannerConfig)  # overrides of the robot file's section
 
 

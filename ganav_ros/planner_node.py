@@ -30,7 +30,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Empty, Float32
 
-from ganav_core.monitor import DiagnosticLevel, LatencyWindow, StreamHealth
+from ganav_core.monitor import DiagnosticLevel, StreamHealth
 from ganav_core.planner import Navigator, NavigatorState
 from ganav_core.planner.navigator import IDLE, MOVING, IdleCommands
 from ganav_core.planner.schedule import CommandSchedule
@@ -85,8 +85,8 @@ class PlannerNode(Node):
         self.base_frame = command.frame_id if cfg.base_frame is None else cfg.base_frame
         self.nav = Navigator(self.profile, planner, cfg.input_timeout)
         self.idle_commands = IdleCommands(cfg.idle_zero_commands)
-        self.inputs = StreamHealth()
-        self.commands = StreamHealth()
+        self.inputs = StreamHealth(cfg.stats_window)
+        self.commands = StreamHealth(cfg.stats_window)
         self._state, self._detail = NavigatorState.WAITING, "no goal"
         self._recovery_logged = ""
         self._last_cmd = (0.0, 0.0)
@@ -232,7 +232,7 @@ class PlannerNode(Node):
         start = time.perf_counter()
         try:
             cmd = self.nav.control(self._now())
-            self.inputs.latencies.setdefault("control", LatencyWindow()).add(time.perf_counter() - start)
+            self.inputs.add_latency("control", time.perf_counter() - start)
             v, w, state, detail, clear = cmd.v, cmd.w, cmd.state, cmd.detail, cmd.clear_radius
         except Exception as exc:  # stop, report, keep running
             self._bad("control", f"{type(exc).__name__}: {exc}")

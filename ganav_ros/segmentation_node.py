@@ -39,7 +39,7 @@ class SegmentationNode(Node):
         self.segmenter = Segmenter(cfg.checkpoint, cfg.backend, cfg.device, cfg.input_size, cfg.threads,
                                    precision=cfg.precision, calibration=cfg.calibration)
         self.segmenter(np.zeros((*self.segmenter.input_size, 3), np.uint8))  # warm up before frames arrive
-        self.health = StreamHealth()
+        self.health = StreamHealth(cfg.stats_window)
         self._pending = None
         self._lock = threading.Condition()
         self._running = True

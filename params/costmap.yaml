@@ -47,4 +47,5 @@
     mounts_from_tf: false          # true: camera and LiDAR mounts from TF at start (needs tf2_ros), else the profile's
     tf_timeout: 3.0                # s to wait for those transforms before keeping the profile's mounts
     diagnostics_rate: 1.0
+    stats_window: 200              # last N samples behind each /diagnostics latency and rate
     stale_after: 2.0               # s without input -> STALE on /diagnostics

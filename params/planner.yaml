@@ -21,3 +21,4 @@
     input_timeout: 0.5             # s: an older costmap or odometry stops the robot
     idle_zero_commands: 5          # zero commands sent on going idle, then nothing (teleop and twist_mux work)
     diagnostics_rate: 1.0          # Hz (and on every state change)
+    stats_window: 200              # last N samples behind each /diagnostics latency and rate

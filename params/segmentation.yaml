@@ -20,4 +20,5 @@
     overlay_alpha: 0.5
     queue_depth: 1                 # sensor QoS depth: the newest frame wins
     diagnostics_rate: 1.0          # Hz
+    stats_window: 200              # last N samples behind each /diagnostics latency and rate
     stale_after: 2.0               # s without an image -> STALE on /diagnostics

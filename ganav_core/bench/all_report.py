@@ -225,8 +225,9 @@ def _budget_lines(stacks: list[dict]) -> list[str]:
     if not rows:
         return []
     return (["Where a frame's time goes, with the profile (medians in ms: the probe's legs camera -> mask -> "
-             "costmap -> /cmd_vel split by the nodes' own /diagnostics timings; medians of separate stages need "
-             "not add up exactly):", ""]
+             "costmap -> /cmd_vel split by the nodes' own /diagnostics timings, read at the end of the rate's last "
+             "phase and covering that phase's frames alone; medians of separate stages need not add up exactly):",
+             ""]
             + _table(["camera", "rate", *stages, "camera to /cmd_vel", "x inference"], rows) + [""])
 
 
