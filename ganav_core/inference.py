@@ -25,6 +25,9 @@ from .groups.grouping import Grouping
 from .paths import WEIGHTS_DIR
 
 SHIPPED_CHECKPOINT = WEIGHTS_DIR / "ganav_r16_synthetic.pt"
+# SegFormer-B0 trained exactly like the shipped checkpoint (same stages, data, grouping): the
+# navigation benchmark's SegFormer row.
+SHIPPED_SEGFORMER_CHECKPOINT = WEIGHTS_DIR / "segformer_b0_synthetic.pt"
 # (H, W): the network input for 2-core CPUs (params/segmentation.yaml's comment, the demo, the benchmarks);
 # the shipped checkpoint's own input is larger (`shipped_input_size`).
 FAST_INPUT_SIZE = (240, 320)

@@ -1,6 +1,7 @@
 """Navigation benchmark: metric oracles worked by hand, short closed-loop trials, the table's arithmetic."""
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -229,10 +230,30 @@ def test_camera_size_sets_the_frames_and_the_segmenter_input_alike():
     assert inputs("--camera-size", "640", "480") == ((480, 640), (640, 480))
 
 
+def test_default_planners_are_the_papers_four_with_the_shipped_segformer(monkeypatch):
+    from ganav_core import inference
+    from ganav_core.bench.nav import NO_SEGFORMER, build_run_inputs
+    from ganav_core.cli import build_parser
+
+    def run_inputs(*argv):
+        planners, specs, _, missing, _ = build_run_inputs(build_parser().parse_args(["bench", "nav", *argv]))
+        return planners, {p: Path(s.checkpoint).name for p, s in specs.items()}, missing
+
+    planners, checkpoints, missing = run_inputs()
+    assert sorted(planners) == ["elevation", "ganav", "segformer", "truth"] and missing is None
+    assert checkpoints == {"ganav": "ganav_r16_synthetic.pt", "segformer": "segformer_b0_synthetic.pt"}
+    # An install without the SegFormer weights drops that row with a note, or refuses it when asked for.
+    monkeypatch.setattr(inference, "SHIPPED_SEGFORMER_CHECKPOINT", Path("/no/segformer.pt"))
+    planners, _, missing = run_inputs()
+    assert "segformer" not in planners and missing == NO_SEGFORMER
+    with pytest.raises(GanavError, match="no trained segformer-b0 checkpoint"):
+        run_inputs("--planners", "segformer")
+
+
 def test_cli_rejects_bad_input_in_one_line(capsys):
     for argv, words in ((["--trials", "0"], "at least 1"), (["--scenarios", "moon"], "moon"),
                         (["--camera-size", "8", "480"], "camera_width"),
-                        (["--planners", "segformer"], "no trained segformer-b0 checkpoint"),
+                        (["--planners", "segformer", "--segformer-checkpoint", "/no/such.pt"], "/no/such.pt"),
                         (["--truth-grouping", "rellis_6"], "render RUGD classes"),
                         (["--truth-grouping", "no_such_grouping"], "no_such_grouping")):
         assert main(["bench", "nav", *argv]) == 2

@@ -5,7 +5,8 @@
 
 Each trial (scenario, seed) is driven by every planner: elevation only (TERP-like), GA-Nav
 segmentation + elevation (the shipped checkpoint, or --checkpoint), ground truth + elevation
-(the upper bound) and, with --segformer-checkpoint, SegFormer-B0 + elevation. Prints the table in
+(the upper bound) and SegFormer-B0 + elevation (the shipped SegFormer-B0, trained like the GA-Nav one, or
+--segformer-checkpoint). Prints the table in
 the paper's layout beside the paper's figures, the acceptance checks (GA-Nav against elevation only and
 ground truth, nav_bench/report.py TARGETS) and each failed trial's cause (nav_bench/failures.py), and writes
 the JSON, one PNG of trajectories per scenario and one picture per failed trial (OUT/failures/).
@@ -18,7 +19,7 @@ from pathlib import Path
 
 from ..errors import GanavError
 
-NO_SEGFORMER = "no trained segformer-b0 checkpoint exists (pass --segformer-checkpoint to add it)"
+NO_SEGFORMER = "no trained segformer-b0 checkpoint is installed (pass --segformer-checkpoint to add it)"
 
 
 def add_arguments(p) -> None:
@@ -31,9 +32,10 @@ def add_arguments(p) -> None:
     p.add_argument("--seed", type=int, default=1, help="first seed (default 1)")
     p.add_argument("--robot", default="jackal", help="jackal or husky (or a robot file)")
     p.add_argument("--planners", nargs="+", metavar="P", default=None,
-                   help=f"of {', '.join(PLANNERS)} (default: elevation ganav truth, + segformer with its checkpoint)")
+                   help=f"of {', '.join(PLANNERS)} (default: all four; segformer only where its checkpoint exists)")
     p.add_argument("--checkpoint", default=None, help="GA-Nav checkpoint (default: the shipped one)")
-    p.add_argument("--segformer-checkpoint", default=None, help="a trained segformer-b0 checkpoint")
+    p.add_argument("--segformer-checkpoint", default=None,
+                   help="segformer-b0 checkpoint (default: the shipped one, trained like the GA-Nav checkpoint)")
     p.add_argument("--truth-grouping", default=None, metavar="NAME|FILE",
                    help="RUGD grouping the ground-truth planner drives on (default: the GA-Nav checkpoint's)")
     p.add_argument("--backend", choices=["onnxruntime", "torch"], default="onnxruntime")
@@ -61,11 +63,13 @@ def add_arguments(p) -> None:
 def build_run_inputs(args):
     """(planners, segmenter specs, TrialConfig, note for a missing segformer, truth grouping) from the arguments."""
     from ..config import load_config
-    from ..inference import default_checkpoint
+    from ..inference import SHIPPED_SEGFORMER_CHECKPOINT, default_checkpoint
     from ..nav_bench.config import ELEVATION, GANAV, PLANNERS, SEGFORMER, TRUTH, TrialConfig
     from ..nav_bench.runner import SegmenterSpec, check_choices
 
-    planners = args.planners or [p for p in PLANNERS if p != SEGFORMER or args.segformer_checkpoint]
+    segformer = args.segformer_checkpoint or (SHIPPED_SEGFORMER_CHECKPOINT if SHIPPED_SEGFORMER_CHECKPOINT.is_file()
+                                              else None)
+    planners = args.planners or [p for p in PLANNERS if p != SEGFORMER or segformer]
     check_choices(args.scenarios, planners, args.trials, args.workers)
     if args.threads < 1:
         raise GanavError("--threads must be at least 1")
@@ -74,7 +78,7 @@ def build_run_inputs(args):
                                        "goal_route_fraction": args.goal_fraction, **latency_settings(args.latency)},
                          where="bench nav")
     specs = {}
-    for planner, path in ((GANAV, args.checkpoint), (SEGFORMER, args.segformer_checkpoint)):
+    for planner, path in ((GANAV, args.checkpoint), (SEGFORMER, segformer)):
         if planner not in planners:
             continue
         if path is None:
@@ -83,7 +87,7 @@ def build_run_inputs(args):
             path = default_checkpoint()
         specs[planner] = SegmenterSpec(str(path), args.backend, args.threads,
                                        input_size=(config.camera_height, config.camera_width))
-    missing = None if SEGFORMER in planners else NO_SEGFORMER
+    missing = NO_SEGFORMER if segformer is None else None  # a row left out by choice needs no note
     # The truth planner drives on that grouping; elevation only is scored by it (selection by group).
     grouped = TRUTH in planners or ELEVATION in planners
     return planners, specs, config, missing, truth_grouping(args) if grouped else None
