@@ -148,6 +148,19 @@ def _result(scenario, planner, success, selection, roughness, frames=0, fp=0):
                        selection=selection, roughness=roughness, frames=frames, false_forbidden_frames=fp)
 
 
+def test_segformer_row_has_its_figures_and_the_papers_range():
+    results = [_result("walkway", "segformer", True, 0.5, 0.1, 200, 50),
+               _result("walkway", "ganav", True, 0.9, 0.1, 200, 2)]
+    run = BenchmarkRun(["walkway"], 1, "jackal", ["segformer", "ganav"], 1, SHORT, results=results)
+    s = summarise(run)
+    assert s["cells"]["walkway"]["segformer"]["forbidden_fp"] == pytest.approx(25.0)  # 50 of 200 frames
+    md = format_markdown(run, s)
+    assert "| SegFormer-B0 + elevation | 25.00 | 25.00 |" in md
+    assert "paper: SegFormer-B0 (real robot) | 30.84-51.26" in md
+    ganav_only = BenchmarkRun(["walkway"], 1, "jackal", ["ganav"], 1, SHORT, results=results[1:])
+    assert "SegFormer-B0 (real robot)" not in format_markdown(ganav_only, summarise(ganav_only))
+
+
 def test_summary_figures_and_targets_by_hand(tmp_path):
     results = [
         _result("walkway", "elevation", False, 0.2, 0.3), _result("walkway", "elevation", True, 0.4, 0.1),

@@ -21,6 +21,8 @@ from .runner import BenchmarkRun
 PAPER_SCENARIOS = ("walkway", "trail", "dirt_road", "off_road")
 PAPER_GANAV = {"success": (86, 77, 79, 71), "roughness": (0.098, 0.164, 0.211, 0.725),
                "selection": (98, 96, 94, 81), "forbidden_fp": (0.88, 1.23, 3.17, 7.85)}
+# The paper gives SegFormer-B0's forbidden false positives only as a range over the four scenarios.
+PAPER_SEGFORMER_FORBIDDEN_FP = "30.84-51.26 over the four scenarios"
 METRICS = (("success", "Success rate (%)"), ("roughness", "Trajectory roughness (1/m, lower is smoother)"),
            ("selection", "Trajectory selection (% of length on the most navigable surface)"),
            ("group_selection", "Selection by terrain group (% of length on ground grouped with that surface)"),
@@ -112,6 +114,8 @@ def table_rows(run: BenchmarkRun, summary: dict, missing_segformer: str | None =
             paper = [PAPER_GANAV[metric][PAPER_SCENARIOS.index(s)] if s in PAPER_SCENARIOS else None for s in columns]
             rows.append(["paper: GA-Nav (real robot)"] + [_fmt(metric, v) for v in paper]
                         + [_fmt(metric, _mean(paper))])
+        if metric == "forbidden_fp" and SEGFORMER in run.planners:
+            rows.append(["paper: SegFormer-B0 (real robot)", PAPER_SEGFORMER_FORBIDDEN_FP])
         for p in run.planners:
             if metric == "forbidden_fp" and p not in SEGMENTING:
                 continue
