@@ -46,13 +46,22 @@ def export_onnx(model: nn.Module, path: str | Path, height: int, width: int, hea
     return path
 
 
-def onnx_session(path: str | Path, threads: int = 0, providers: list[str] | None = None):
-    """An onnxruntime session; threads=0 lets onnxruntime choose."""
+def onnx_session(path: str | Path, threads: int = 0, providers: list[str] | None = None,
+                 spin_wait: bool = False):
+    """An onnxruntime session; threads=0 lets onnxruntime choose.
+
+    `spin_wait` False (here the default, onnxruntime's is True) puts idle intra-op threads to sleep
+    instead of busy-waiting for the next operator: on a robot's laptop the segmenter shares the
+    cores with the costmap, the planner and DDS, and spinning threads take the cycles they need
+    (`docs/benchmarks.md`: camera to /cmd_vel about 180 against 110-130 ms on 2 cores)."""
     import onnxruntime as ort
 
     options = ort.SessionOptions()
     options.intra_op_num_threads = threads
     options.inter_op_num_threads = 1
+    flag = "1" if spin_wait else "0"
+    options.add_session_config_entry("session.intra_op.allow_spinning", flag)
+    options.add_session_config_entry("session.inter_op.allow_spinning", flag)
     options.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
     options.log_severity_level = 3  # errors only: its warnings (constant folding it skipped) say nothing to act on
     try:

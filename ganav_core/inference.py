@@ -85,13 +85,14 @@ class Segmenter:
     """`segmenter(rgb) -> uint8 group mask`; `segment(rgb, with_confidence=True)` adds the max softmax.
 
     `precision="int8"` (onnxruntime) runs the graph with its convolutions in int8, calibrated on
-    `calibration` (a folder of the camera's images) or, by default, on synthetic frames."""
+    `calibration` (a folder of the camera's images) or, by default, on synthetic frames.
+    `spin_wait`: onnxruntime's idle threads busy-wait for work (`export.onnx_session`)."""
 
     def __init__(self, checkpoint: str | Path | None = None, backend: Backend = "torch", device: str = "cpu",
                  input_size: tuple[int, int] | None = None, threads: int | None = None,
                  expected_grouping: Grouping | None = None, fp16: bool | None = None,
                  onnx_model: str | Path | None = None, precision: str = "fp32",
-                 calibration: str | Path | None = None) -> None:
+                 calibration: str | Path | None = None, spin_wait: bool = False) -> None:
         path = Path(checkpoint) if checkpoint else default_checkpoint()
         ck: Checkpoint = load_checkpoint(path)
         if "grouping" not in ck.meta:
@@ -143,7 +144,7 @@ class Segmenter:
 
                 onnx_path = ensure_int8_graph(onnx_path, self.preprocess, self.input_size, calibration)
             providers = ["CUDAExecutionProvider", "CPUExecutionProvider"] if self.device.type == "cuda" else None
-            self._session = onnx_session(onnx_path, threads or 0, providers)
+            self._session = onnx_session(onnx_path, threads or 0, providers, spin_wait=spin_wait)
             shape = list(self._session.get_inputs()[0].shape)
             if shape != [1, 3, *self.input_size]:
                 raise GanavError(f"{onnx_path}: the graph takes input {shape}, not [1, 3, {self.input_size[0]}, "

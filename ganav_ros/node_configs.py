@@ -25,6 +25,9 @@ class SegmentationNodeConfig:
     device: Literal["cpu", "cuda"] = "cpu"
     input_size: tuple[int, int] | None = None  # (H, W); None: the checkpoint's
     threads: int = field(default=2, metadata={"min": 1, "max": 256})
+    # onnxruntime's idle threads busy-wait for work: off, so they leave the shared cores to the
+    # costmap and planner (on for a machine with cores to spare for the segmenter alone)
+    spin_wait: bool = False
     # int8: onnxruntime with the convolutions quantized, built once on first use (about half a minute)
     precision: Literal["fp32", "int8"] = "fp32"
     calibration: str | None = None  # int8 ranges from this folder of camera images; None: synthetic frames

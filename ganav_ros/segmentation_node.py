@@ -37,7 +37,8 @@ class SegmentationNode(Node):
             self.get_logger().info("precision int8: using the cached int8 graph, or building it (once, about half "
                                    "a minute)")
         self.segmenter = Segmenter(cfg.checkpoint, cfg.backend, cfg.device, cfg.input_size, cfg.threads,
-                                   precision=cfg.precision, calibration=cfg.calibration)
+                                   precision=cfg.precision, calibration=cfg.calibration,
+                                   spin_wait=cfg.spin_wait)
         self.segmenter(np.zeros((*self.segmenter.input_size, 3), np.uint8))  # warm up before frames arrive
         self.health = StreamHealth(cfg.stats_window)
         self._pending = None

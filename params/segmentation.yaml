@@ -9,6 +9,8 @@
     input_size: ""                 # network input [H, W]; "" = the checkpoint's (shipped: 480 x 640, the
                                    # camera's own size); [240, 320] is ~4x faster at 83.5 held-out mIoU, not 88.6
     threads: 2                     # intra-op threads
+    spin_wait: false               # onnxruntime's idle threads busy-wait (true only with cores to spare:
+                                   # spinning takes the cycles the costmap and planner need)
     precision: fp32                # fp32 | int8 (onnxruntime: convolutions in int8, 1.2x the frames/s at 480 x 640
                                    # for -0.07 held-out mIoU; the graph is built once, about half a minute)
     calibration: ""                # int8 ranges from this folder of camera images; "" = synthetic frames

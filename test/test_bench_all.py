@@ -120,6 +120,32 @@ def test_quick_report_has_every_part_measured(tmp_path, tiny_checkpoint, capsys)
     assert doc["meta"]["cores"] >= 1 and doc["meta"]["started"]
 
 
+def test_the_stack_before_and_after_runs_each_checkouts_own_nodes(tmp_path, tiny_checkpoint):
+    import shutil
+    from pathlib import Path
+
+    from ganav_core.bench.all import stack_before_after_part
+    from ganav_core.bench.all_report import _before_after_stack_lines
+    from ganav_core.errors import GanavError
+
+    with pytest.raises(GanavError, match=r"no ganav_ros/latency_bench\.py"):
+        stack_before_after_part(str(tiny_checkpoint), True, tmp_path, str(tmp_path))
+    repo = Path(__file__).resolve().parents[1]
+    base = tmp_path / "base"  # a copy of this checkout stands in for an earlier commit
+    for folder in ("ganav_core", "ganav_ros", "params"):
+        shutil.copytree(repo / folder, base / folder, ignore=shutil.ignore_patterns("*.pt", "*.onnx", "__pycache__"))
+    parts = tmp_path / "parts"
+    parts.mkdir()
+    part = stack_before_after_part(str(tiny_checkpoint), True, parts, str(base))
+    assert [r["which"] for r in part["runs"]] == ["before", "after"]
+    before, after = part["runs"]
+    assert before["profiles_file"].startswith(str(base.resolve()))  # the baseline's own nodes and files
+    assert after["profiles_file"].startswith(str(repo))
+    assert all(0 < r["camera_to_cmd_vel"]["median_ms"] < 5000 for r in part["runs"])
+    text = "\n".join(_before_after_stack_lines(part))
+    assert "| 1 | before |" in text and "| 2 | after |" in text
+
+
 def test_the_latency_budget_splits_the_measured_legs_by_the_nodes_own_timings():
     from ganav_core.bench.latency_figures import latency_budget
 

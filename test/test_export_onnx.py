@@ -37,3 +37,18 @@ def test_export_cli_from_a_checkpoint(tmp_path, capsys):
     with torch.no_grad():
         expected = load_checkpoint(ck).build()(torch.from_numpy(x)).numpy()
     assert np.abs(run_onnx(session, x) - expected).max() < 1e-3
+
+
+
+@pytest.mark.parametrize("spin_wait, flag", [(False, "0"), (True, "1")])
+def test_segmenter_sessions_sleep_unless_spin_wait(tmp_path, spin_wait, flag):
+    # onnxruntime's own default spins; the node's Segmenter must not unless asked to.
+    from ganav_core.groups.grouping import load_grouping
+    from ganav_core.inference import Segmenter
+
+    ck = save_checkpoint(tmp_path / "ck.pt", build_model(variant="ganav-r32", aux_heads=False),
+                         {"grouping": load_grouping("rugd_6").to_metadata(), "input_size": [64, 96]})
+    segmenter = Segmenter(ck, "onnxruntime", threads=2, spin_wait=spin_wait)
+    options = segmenter._session.get_session_options()
+    assert options.get_session_config_entry("session.intra_op.allow_spinning") == flag
+    assert options.get_session_config_entry("session.inter_op.allow_spinning") == flag

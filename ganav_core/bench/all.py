@@ -17,6 +17,7 @@ import contextlib
 import importlib
 import io
 import json
+import os
 import subprocess
 import sys
 import time
@@ -37,7 +38,8 @@ def add_arguments(p) -> None:
                    help=f"parts to leave out, of {', '.join(PARTS)}")
     p.add_argument("--quick", action="store_true", help="a tiny configuration (for tests): figures are rough")
     p.add_argument("--baseline", metavar="DIR", help="a checkout of earlier code (`git worktree add DIR REV`): "
-                   "the model and Segmenter parts time it interleaved with this one, before beside after")
+                   "the model and Segmenter parts time it interleaved with this one, and the stack alternates its "
+                   "processes with this one's: before beside after")
 
 
 def call_benchmark(name: str, argv: list[str], parts_dir: Path) -> tuple[dict, str]:
@@ -139,6 +141,40 @@ def stack_part(checkpoint: str, quick: bool, parts_dir: Path, device: str = "cpu
     return {**json.loads(path.read_text()), "printed": done.stdout}
 
 
+def stack_before_after_part(checkpoint: str, quick: bool, parts_dir: Path, baseline: str) -> dict:
+    """JPEG frames at 10 Hz through the baseline checkout's stack and this one's, alternating (each run
+    its own processes, started from its checkout): camera to /cmd_vel and the node's inference."""
+    here = Path(__file__).resolve().parents[2]
+    if not (Path(baseline) / "ganav_ros" / "latency_bench.py").is_file():
+        raise GanavError(f"--baseline {baseline}: no ganav_ros/latency_bench.py there, so no stack to time "
+                         "(give a checkout's root, e.g. `git worktree add /tmp/base HEAD`)")
+    cmd = [sys.executable, "-m", "ganav_ros.latency_bench", "--checkpoint", checkpoint, "--cameras", "jpeg",
+           "--profiles", "with", "--rates", "10", "--bag", ""]
+    cmd += ["--phase", "1.5", "--rounds", "1", "--warmup", "0.5"] if quick else ["--phase", "10", "--rounds", "3"]
+    runs = []
+    for i in range(1 if quick else 2):
+        for which, root in (("before", Path(baseline).resolve()), ("after", here)):
+            path = parts_dir / f"stack_{which}_{i}.json"
+            env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")]))}
+            try:
+                done = subprocess.run([*cmd, "--json", str(path)], capture_output=True, text=True, timeout=600,
+                                      cwd=root, env=env)
+            except subprocess.TimeoutExpired as exc:
+                raise GanavError(f"stack before/after: {which} did not finish within 600 s") from exc
+            if done.returncode != 0 or not path.is_file():
+                lines = (done.stderr or done.stdout).strip().splitlines()
+                raise GanavError(f"stack before/after ({which}, {root}): "
+                                 f"{lines[-1][:300] if lines else 'exited with ' + str(done.returncode)}")
+            stack = json.loads(path.read_text())["stacks"][0]
+            figures = next(iter(stack["by_rate"].values()))
+            runs.append({"which": which, "checkout": str(root), "profiles_file": stack.get("profiles_file"),
+                         "camera_to_cmd_vel": figures["camera_to_cmd_vel"],
+                         "budget": figures.get("budget"), "unanswered_pct": figures.get("unanswered_pct"),
+                         "lost_pct": figures.get("lost_pct")})
+    return {"baseline": str(baseline), "phase_s": float(cmd[cmd.index("--phase") + 1]),
+            "rounds": int(cmd[cmd.index("--rounds") + 1]), "runs": runs}
+
+
 def bounded_part(checkpoint: str, quick: bool, parts_dir: Path) -> dict:
     """JPEG frames at 30 Hz, 3x what the segmenter keeps up with, for one long phase: does latency grow?"""
     path = parts_dir / "stack_bounded.json"
@@ -212,6 +248,9 @@ def run(args) -> int:
     if "stack" not in skip:
         _part("stack", results, timings, stack_part, args.checkpoint, quick, parts_dir)
         _part("stack_bounded", results, timings, bounded_part, args.checkpoint, quick, parts_dir)
+        if args.baseline:
+            _part("stack_before_after", results, timings, stack_before_after_part, args.checkpoint, quick,
+                  parts_dir, args.baseline)
     cuda = _cuda_available()
     if cuda:
         _part("gpu_model", results, timings, gpu_model_part, variants, quick)

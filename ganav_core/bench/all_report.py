@@ -192,7 +192,29 @@ def _stack_section(results: dict, key: str = "stack", title: str = "Stack latenc
     header = ["camera", "rate", *(f"profile: {f}" for f in figures), *(f"no profile: {f}" for f in figures)]
     rows = [[camera, f"{float(rate):g} Hz", *_stack_cells(with_), *_stack_cells(without)]
             for camera, rate, with_, without in _stack_rows(stacks)]
-    return lines + _table(header, rows) + [""] + _budget_lines(stacks) + _bounded_lines(results.get("stack_bounded"))
+    return (lines + _table(header, rows) + [""] + _budget_lines(stacks) + _bounded_lines(results.get("stack_bounded"))
+            + _before_after_stack_lines(results.get("stack_before_after")))
+
+
+def _before_after_stack_lines(part: dict | None) -> list[str]:
+    """The baseline checkout's stack and this one's, alternating: one row per run."""
+    if part is None:
+        return []
+    problem = _failed(part)
+    if problem:
+        return [f"Stack before and after: {problem}", ""]
+    rows = []
+    for n, run in enumerate(part["runs"], 1):
+        budget = run.get("budget") or {}
+        latency = run["camera_to_cmd_vel"]
+        rows.append([str(n), run["which"], _f(latency["median_ms"], 0), _f(latency["p95_ms"], 0),
+                     _f(budget.get("inference_ms"), 0), _f(budget.get("ratio_to_inference"), 2),
+                     _f(run.get("unanswered_pct")), _f(run.get("lost_pct"))])
+    return ([f"Before and after: JPEG at 10 Hz with the profile, {part['rounds']} rounds of {part['phase_s']:g} s, "
+             f"through the baseline checkout's nodes (`{part['baseline']}`) and this one's, alternating run by "
+             "run (each run its own processes):", ""]
+            + _table(["run", "code", "camera to /cmd_vel median ms", "p95 ms", "inference median ms",
+                      "x inference", "unanswered %", "lost %"], rows) + [""])
 
 
 def _bounded_lines(part: dict | None) -> list[str]:
