@@ -52,3 +52,23 @@ def test_segmenter_sessions_sleep_unless_spin_wait(tmp_path, spin_wait, flag):
     options = segmenter._session.get_session_options()
     assert options.get_session_config_entry("session.intra_op.allow_spinning") == flag
     assert options.get_session_config_entry("session.inter_op.allow_spinning") == flag
+
+
+def test_sessions_made_for_a_baseline_checkout_sleep_too(tmp_path):
+    # An earlier checkout's onnx_session sets no spin policy; inside the benchmark's context its
+    # sessions sleep like this checkout's, and outside it onnxruntime's own default is untouched.
+    import onnxruntime as ort
+
+    from ganav_core.bench.baseline import SPIN_KEYS, sessions_that_sleep
+
+    path = export_onnx(build_model(variant="ganav-r32", aux_heads=False).eval(), tmp_path / "m.onnx", 64, 96)
+    with sessions_that_sleep():
+        inside = ort.InferenceSession(str(path), ort.SessionOptions(), providers=["CPUExecutionProvider"])
+        spinning = ort.SessionOptions()
+        spinning.add_session_config_entry(SPIN_KEYS[0], "1")  # a policy set explicitly is kept
+        kept = ort.InferenceSession(str(path), spinning, providers=["CPUExecutionProvider"])
+    outside = ort.InferenceSession(str(path), ort.SessionOptions(), providers=["CPUExecutionProvider"])
+    assert [inside.get_session_options().get_session_config_entry(k) for k in SPIN_KEYS] == ["0", "0"]
+    assert kept.get_session_options().get_session_config_entry(SPIN_KEYS[0]) == "1"
+    with pytest.raises(RuntimeError):
+        outside.get_session_options().get_session_config_entry(SPIN_KEYS[0])

@@ -2,6 +2,7 @@
 benchmark can time today's code and the earlier code interleaved in one process."""
 from __future__ import annotations
 
+import contextlib
 import importlib
 import importlib.util
 import sys
@@ -29,3 +30,31 @@ def baseline_module(repo: str | Path, module: str):
     elif Path(loaded.__file__).resolve().parent != package_dir.resolve():
         raise GanavError(f"--baseline {repo}: another baseline ({Path(loaded.__file__).parent}) is loaded already")
     return importlib.import_module(f"{ALIAS}.{module}")
+
+
+SPIN_KEYS = ("session.intra_op.allow_spinning", "session.inter_op.allow_spinning")
+
+
+@contextlib.contextmanager
+def sessions_that_sleep():
+    """onnxruntime sessions made inside (an earlier checkout's too) put idle threads to sleep, as this
+    checkout's do: where one process interleaves sessions, a spinning one's threads busy-wait on the
+    cores the next one runs on, so before and after would measure each other instead of their code."""
+    import onnxruntime as ort
+
+    original = ort.InferenceSession.__init__
+
+    def init(self, path_or_bytes, sess_options=None, *args, **kwargs):
+        options = sess_options if sess_options is not None else ort.SessionOptions()
+        for key in SPIN_KEYS:
+            try:
+                options.get_session_config_entry(key)
+            except RuntimeError:  # not set: the earlier code's sessions
+                options.add_session_config_entry(key, "0")
+        original(self, path_or_bytes, options, *args, **kwargs)
+
+    ort.InferenceSession.__init__ = init
+    try:
+        yield
+    finally:
+        ort.InferenceSession.__init__ = original

@@ -17,6 +17,7 @@ from ..errors import GanavError
 from ..groups.grouping import load_grouping
 from ..inference import Segmenter, shipped_input_size
 from ..model import VARIANTS, build_model
+from .baseline import sessions_that_sleep
 
 INT8_BACKEND = "onnxruntime int8"
 
@@ -55,7 +56,9 @@ def run(args) -> int:
             ck = save_checkpoint(Path(tmp) / f"{variant}.pt", build_model(variant=variant, aux_heads=False), meta)
             for backend in args.backend:
                 for which, segmenter_class in code.items():
-                    segmenters[(variant, backend, which)] = segmenter_class(ck, backend=backend, threads=args.threads)
+                    with sessions_that_sleep():  # the baseline's too: interleaved sessions must not spin
+                        segmenters[(variant, backend, which)] = segmenter_class(ck, backend=backend,
+                                                                                threads=args.threads)
             if variant in args.int8:
                 segmenters[(variant, INT8_BACKEND, "current")] = Segmenter(ck, backend="onnxruntime",
                                                                            threads=args.threads, precision="int8")
