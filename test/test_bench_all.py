@@ -120,7 +120,7 @@ def test_quick_report_has_every_part_measured(tmp_path, tiny_checkpoint, capsys)
     assert doc["meta"]["cores"] >= 1 and doc["meta"]["started"]
 
 
-def test_the_stack_before_and_after_runs_each_checkouts_own_nodes(tmp_path, tiny_checkpoint):
+def test_the_stack_before_and_after_runs_each_checkouts_own_nodes(tmp_path, tiny_checkpoint, monkeypatch):
     import shutil
     from pathlib import Path
 
@@ -134,9 +134,9 @@ def test_the_stack_before_and_after_runs_each_checkouts_own_nodes(tmp_path, tiny
     base = tmp_path / "base"  # a copy of this checkout stands in for an earlier commit
     for folder in ("ganav_core", "ganav_ros", "params"):
         shutil.copytree(repo / folder, base / folder, ignore=shutil.ignore_patterns("*.pt", "*.onnx", "__pycache__"))
-    parts = tmp_path / "parts"
-    parts.mkdir()
-    part = stack_before_after_part(str(tiny_checkpoint), True, parts, str(base))
+    (tmp_path / "parts").mkdir()
+    monkeypatch.chdir(tmp_path)  # a relative report folder, as `--out out/bench_all` gives
+    part = stack_before_after_part(str(tiny_checkpoint), True, Path("parts"), str(base))
     assert [r["which"] for r in part["runs"]] == ["before", "after"]
     before, after = part["runs"]
     assert before["profiles_file"].startswith(str(base.resolve()))  # the baseline's own nodes and files
@@ -195,3 +195,23 @@ def test_model_and_segmenter_benchmarks_time_a_baseline_checkout_beside_this_one
             twin = next(b for b in rows if b["code"] == "baseline" and (b["variant"], b["backend"]) ==
                         (r["variant"], r["backend"]))
             assert r["speedup_over_baseline"] == pytest.approx(r["img_per_s"] / twin["img_per_s"])
+
+
+def test_cpu_after_a_frame_counts_threads_that_busy_wait():
+    import threading
+    import time
+
+    from ganav_core.bench.segmentation import IDLE_GAP_S, cpu_after_frame
+
+    def spins_after(_frame):  # like a thread pool that spins for the next job: burns CPU after returning
+        def spin():
+            end = time.perf_counter() + IDLE_GAP_S * 0.8
+            while time.perf_counter() < end:
+                pass
+        threading.Thread(target=spin, daemon=True).start()
+
+    def sleeps_after(_frame):
+        return None
+
+    assert cpu_after_frame(sleeps_after, None) < 0.1 * IDLE_GAP_S * 1e3
+    assert cpu_after_frame(spins_after, None) > 0.3 * IDLE_GAP_S * 1e3

@@ -154,7 +154,7 @@ def stack_before_after_part(checkpoint: str, quick: bool, parts_dir: Path, basel
     runs = []
     for i in range(1 if quick else 2):
         for which, root in (("before", Path(baseline).resolve()), ("after", here)):
-            path = parts_dir / f"stack_{which}_{i}.json"
+            path = (parts_dir / f"stack_{which}_{i}.json").resolve()  # the run's cwd is its checkout
             env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")]))}
             try:
                 done = subprocess.run([*cmd, "--json", str(path)], capture_output=True, text=True, timeout=600,

@@ -131,16 +131,26 @@ def _segmentation_section(results: dict) -> list[str]:
             base.update({(v, "onnxruntime int8"): r for (v, b), r in list(base.items()) if b == "onnxruntime"})
             rows = [[r["variant"], r["backend"], _f(base[(r["variant"], r["backend"])]["img_per_s"]),
                      _f(r["img_per_s"]), _f(r["speedup_over_baseline"], 2), _f(r["latency_median_ms"]),
-                     _f(r["latency_p95_ms"])] for r in part["results"] if r["code"] == "current"]
+                     _f(r["latency_p95_ms"]), _f(r.get("cpu_after_ms"))]
+                    for r in part["results"] if r["code"] == "current"]
             lines += _table(["variant", "backend", "before img/s", "after img/s", "speed-up", "after median ms",
-                             "after p95 ms"], rows) + [""]
-            lines += ["(`before`: the baseline checkout's Segmenter, fp32; an `onnxruntime int8` row's speed-up is "
-                      "over that fp32 onnxruntime Segmenter.)", ""]
+                             "after p95 ms", "after CPU ms idle"], rows) + [""]
+            lines += ["(`before`: the baseline checkout's Segmenter, fp32, its onnxruntime threads sleeping between "
+                      "operators like this checkout's, so that sessions interleaved in one process do not busy-wait "
+                      "on each other's cores; an `onnxruntime int8` row's speed-up is over that fp32 onnxruntime "
+                      f"Segmenter. CPU ms idle: the process's CPU time in the {_idle_gap(part)} ms after a frame, "
+                      "threads waiting for the next.)", ""]
             continue
-        rows = [[r["variant"], r["backend"], _f(r["img_per_s"]), _f(r["latency_median_ms"]), _f(r["latency_p95_ms"])]
-                for r in part["results"]]
-        lines += _table(["variant", "backend", "img/s", "median ms", "p95 ms"], rows) + [""]
+        rows = [[r["variant"], r["backend"], _f(r["img_per_s"]), _f(r["latency_median_ms"]), _f(r["latency_p95_ms"]),
+                 _f(r.get("cpu_after_ms"))] for r in part["results"]]
+        lines += _table(["variant", "backend", "img/s", "median ms", "p95 ms", "CPU ms idle"], rows) + [""]
+        lines += [f"(CPU ms idle: the process's CPU time in the {_idle_gap(part)} ms after a frame, threads waiting "
+                  "for the next.)", ""]
     return lines
+
+
+def _idle_gap(part: dict) -> str:
+    return _f(part.get("idle_gap_ms"), 0)
 
 
 def _stack_rows(stacks: list[dict]) -> list[tuple[str, str, dict, dict]]:

@@ -21,6 +21,8 @@ def add_arguments(p) -> None:
     p.add_argument("--threads", type=int, default=2, help="intra-op threads for both backends (default 2)")
     p.add_argument("--rounds", type=int, default=5, help="interleaved rounds (default 5)")
     p.add_argument("--iterations", type=int, default=3, help="images per candidate per round (default 3)")
+    p.add_argument("--spin-wait", action="store_true",
+                   help="onnxruntime's idle threads busy-wait between operators (the node's spin_wait: true)")
     p.add_argument("--baseline", metavar="DIR", help="also time the networks and ONNX export of the checkout at "
                    "DIR (e.g. `git worktree add /tmp/base HEAD` before a change), interleaved")
 
@@ -45,7 +47,7 @@ def run(args) -> int:
                 torch.manual_seed(0)
                 model = build(variant=variant).eval()  # speed does not depend on the weights
                 session = onnx_session(export(model, Path(tmp) / f"{variant}.{which}.onnx", height, width),
-                                       args.threads)
+                                       args.threads, spin_wait=args.spin_wait)
 
                 def eager(model=model):
                     with torch.inference_mode():
@@ -77,5 +79,6 @@ def run(args) -> int:
               f"{rng:>15}{ratio:>16}" + (f"{row['speedup_over_baseline']:>12.2f}" if args.baseline else ""))
     if args.json:
         Path(args.json).write_text(json.dumps({"size": [height, width], "threads": args.threads,
-                                               "rounds": args.rounds, "results": rows}, indent=2))
+                                               "spin_wait": args.spin_wait, "rounds": args.rounds,
+                                               "results": rows}, indent=2))
     return 0

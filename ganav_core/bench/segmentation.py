@@ -3,6 +3,7 @@ frames at the node's input size, per variant and backend, measured interleaved; 
 the same Segmenters from another checkout (a worktree of an earlier commit) to the interleaving."""
 from __future__ import annotations
 
+import contextlib
 import json
 import statistics
 import tempfile
@@ -20,6 +21,19 @@ from ..model import VARIANTS, build_model
 from .baseline import sessions_that_sleep
 
 INT8_BACKEND = "onnxruntime int8"
+IDLE_GAP_S = 0.05  # after a frame, before the next: what threads that busy-wait burn meanwhile
+
+
+def cpu_after_frame(segmenter, frame, samples: int = 5) -> float:
+    """Median process CPU ms in the IDLE_GAP_S after a frame: idle threads that busy-wait for the next
+    frame (onnxruntime's spinning, OpenMP's) take cores the rest of the stack needs."""
+    spent = []
+    for _ in range(samples):
+        segmenter(frame)
+        start = time.process_time()
+        time.sleep(IDLE_GAP_S)
+        spent.append((time.process_time() - start) * 1e3)
+    return float(np.median(spent))
 
 
 def add_arguments(p) -> None:
@@ -34,6 +48,9 @@ def add_arguments(p) -> None:
     p.add_argument("--int8", nargs="*", default=[], choices=VARIANTS, metavar="V",
                    help="variants also timed with precision int8 (onnxruntime; the graph is built first, about "
                         "half a minute each), as backend 'onnxruntime int8'")
+    p.add_argument("--spin-wait", action="store_true",
+                   help="onnxruntime's idle threads busy-wait between operators and frames (the node's "
+                        "spin_wait: true; the baseline's sessions then keep their own policy)")
     p.add_argument("--baseline", metavar="DIR", help="also time the Segmenter of the checkout at DIR (e.g. "
                    "`git worktree add /tmp/base HEAD` before a change), interleaved, and print the speed-ups")
 
@@ -56,12 +73,16 @@ def run(args) -> int:
             ck = save_checkpoint(Path(tmp) / f"{variant}.pt", build_model(variant=variant, aux_heads=False), meta)
             for backend in args.backend:
                 for which, segmenter_class in code.items():
-                    with sessions_that_sleep():  # the baseline's too: interleaved sessions must not spin
+                    # the baseline's sessions sleep too: interleaved sessions must not spin on each other's cores
+                    policy = contextlib.nullcontext() if args.spin_wait else sessions_that_sleep()
+                    extra = {"spin_wait": True} if args.spin_wait and which == "current" else {}
+                    with policy:
                         segmenters[(variant, backend, which)] = segmenter_class(ck, backend=backend,
-                                                                                threads=args.threads)
+                                                                                threads=args.threads, **extra)
             if variant in args.int8:
                 segmenters[(variant, INT8_BACKEND, "current")] = Segmenter(ck, backend="onnxruntime",
-                                                                           threads=args.threads, precision="int8")
+                                                                           threads=args.threads, precision="int8",
+                                                                           spin_wait=args.spin_wait)
         latencies = {key: [] for key in segmenters}
         for seg in segmenters.values():
             seg(frame)  # warm-up (and the ONNX export)
@@ -71,11 +92,13 @@ def run(args) -> int:
                     start = time.perf_counter()
                     seg(frame)
                     latencies[key].append(time.perf_counter() - start)
+        cpu_after = {key: cpu_after_frame(seg, frame) for key, seg in segmenters.items()}
     rows = []
     for (variant, backend, which), values in latencies.items():
         ms = np.asarray(values) * 1e3
         row = {"variant": variant, "backend": backend, "img_per_s": 1.0 / statistics.median(values),
-               "latency_median_ms": float(np.median(ms)), "latency_p95_ms": float(np.percentile(ms, 95))}
+               "latency_median_ms": float(np.median(ms)), "latency_p95_ms": float(np.percentile(ms, 95)),
+               "cpu_after_ms": cpu_after[(variant, backend, which)]}
         if args.baseline:
             row["code"] = which
         rows.append(row)
@@ -88,13 +111,14 @@ def run(args) -> int:
     print(f"Segmenter on {args.frame[1]}x{args.frame[0]} frames, network input {args.size[0]} x {args.size[1]} "
           f"(H x W), {args.threads} threads, {args.rounds} interleaved rounds x {args.iterations} frames"
           + (f"; baseline: the checkout at {args.baseline}" if args.baseline else ""))
-    print(f"{'variant':<14}{'backend':<18}{'code':<10}{'img/s':>8}{'median ms':>11}{'p95 ms':>9}"
+    print(f"{'variant':<14}{'backend':<18}{'code':<10}{'img/s':>8}{'median ms':>11}{'p95 ms':>9}{'cpu after':>11}"
           + (f"{'x baseline':>12}" if args.baseline else ""))
     for r in rows:
         print(f"{r['variant']:<14}{r['backend']:<18}{r.get('code', 'current'):<10}{r['img_per_s']:>8.1f}"
-              f"{r['latency_median_ms']:>11.1f}{r['latency_p95_ms']:>9.1f}"
+              f"{r['latency_median_ms']:>11.1f}{r['latency_p95_ms']:>9.1f}{r['cpu_after_ms']:>11.1f}"
               + (f"{r['speedup_over_baseline']:>12.2f}" if args.baseline else ""))
     if args.json:
         Path(args.json).write_text(json.dumps({"input_size": args.size, "frame": args.frame, "threads": args.threads,
+                                               "spin_wait": args.spin_wait, "idle_gap_ms": IDLE_GAP_S * 1e3,
                                                "results": rows}, indent=2))
     return 0
