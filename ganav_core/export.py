@@ -53,7 +53,8 @@ def onnx_session(path: str | Path, threads: int = 0, providers: list[str] | None
     `spin_wait` False (here the default, onnxruntime's is True) puts idle intra-op threads to sleep
     instead of busy-waiting for the next operator: on a robot's laptop the segmenter shares the
     cores with the costmap, the planner and DDS, and spinning threads take the cycles they need
-    (`docs/benchmarks.md`: camera to /cmd_vel about 180 against 110-130 ms on 2 cores)."""
+    (`ganav bench segmentation [--spin-wait]`: 40-53 against 0.1 ms of CPU in the 50 ms after a
+    frame, and no fewer frames/s asleep on 2 cores)."""
     import onnxruntime as ort
 
     options = ort.SessionOptions()
