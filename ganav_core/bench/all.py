@@ -257,7 +257,9 @@ def run(args) -> int:
         if "stack" not in skip:
             _part("gpu_stack", results, timings, stack_part, args.checkpoint, quick, parts_dir, "cuda")
     if "costmap" not in skip:
-        _part("costmap", results, timings, simple_part, "costmap", ["--updates", "5"] if quick else [], parts_dir)
+        costmap_argv = ((["--updates", "5"] if quick else []) + (["--baseline", args.baseline] if args.baseline else [])
+                        + (["--checkpoint", str(args.checkpoint)] if args.checkpoint else []))
+        _part("costmap", results, timings, simple_part, "costmap", costmap_argv, parts_dir)
     if "planner" not in skip:
         _part("planner", results, timings, simple_part, "planner", ["--repeats", "2"] if quick else [], parts_dir)
     if "sim" not in skip:

@@ -273,9 +273,23 @@ def _costmap_planner_section(results: dict) -> list[str]:
         lines += [f"Costmap (`ganav bench costmap`, one thread): a {cm['width']} x {cm['height']} group mask plus a "
                   f"{cm['points']}-point scan into {cm['rows']} x {cm['cols']} cells ({cm['projection']} "
                   "projection), the window moving along the route.", ""]
-        rows = [[k, _f(cm[k]["median_ms"], 2), _f(cm[k]["p90_ms"], 2)]
-                for k in ("scan", "mask", "grid", "total", "total_cpu") if k in cm]
-        lines += _table(["step", "median ms", "p90 ms"], rows) + [""]
+        steps = [k for k in ("scan", "mask", "grid", "total", "total_cpu") if k in cm]
+        if "baseline" in cm:  # the baseline checkout's costmap, interleaved update by update
+            rows = [[k, _f(cm[f"baseline_{k}"]["median_ms"], 2), _f(cm[k]["median_ms"], 2), _f(cm[k]["p90_ms"], 2),
+                     _f(cm[f"baseline_{k}"]["median_ms"] / max(cm[k]["median_ms"], 1e-9), 2)] for k in steps]
+            lines += _table(["step", "before median ms", "after median ms", "after p90 ms", "speed-up"], rows) + [""]
+            lines += [f"(`before`: the costmap of the baseline checkout `{cm['baseline']}`, the same inputs, "
+                      "interleaved with this one's.)", ""]
+        else:
+            rows = [[k, _f(cm[k]["median_ms"], 2), _f(cm[k]["p90_ms"], 2)] for k in steps]
+            lines += _table(["step", "median ms", "p90 ms"], rows) + [""]
+        if "segmenter_ratio" in cm:
+            seg = cm["segmenter_spec"]
+            lines += [f"Beside it, interleaved update by update on every core as the node runs it, the node's "
+                      f"Segmenter ({seg['variant']}, {seg['backend']}, {seg['threads']} threads, network input "
+                      f"{seg['input_size'][0]} x {seg['input_size'][1]}) on the synthetic camera's frames: "
+                      f"{_f(cm['segmenter']['median_ms'])} ms median, so an update takes "
+                      f"**{_f(cm['segmenter_ratio'], 2)}x** the inference it follows (target at most 0.5x).", ""]
     pl = results.get("planner")
     problem = _failed(pl)
     if problem:

@@ -10,18 +10,26 @@ Beside it, the same mask goes into a second costmap whose camera has a lens (plu
 and the same window, interleaved with the first (alternately before and after it), so the cost of
 projecting through the lens reads as a ratio of two figures measured together. Target: at most
 1.5x the update without the lens.
+
+The node's Segmenter (the shipped GA-Nav-r16 on onnxruntime, 2 threads, network input 240 x 320 by
+default) segments the synthetic camera's frames interleaved with the updates, on every core as the
+node runs it, so the update reads as a share of the inference it follows. Target: the update's
+median at most half of the Segmenter's. `--baseline DIR` adds the costmap of another checkout (a
+worktree of an earlier commit) to the interleaving, for before and after.
 """
 from __future__ import annotations
 
 import json
 import os
 import time
+from functools import partial
 
 import numpy as np
 
 from ..errors import GanavError
 
 TARGET_MS = 15.0
+SEGMENTER_TARGET_RATIO = 0.5
 LENS = ("plumb_bob", (-0.3, 0.0, 0.0, 0.0, 0.0))  # a strong barrel lens, as wide-angle cameras have
 LENS_TARGET_RATIO = 1.5
 
@@ -39,18 +47,36 @@ def add_arguments(p) -> None:
     p.add_argument("--updates", type=int, default=60, help="timed updates (default 60)")
     p.add_argument("--bump-radius", type=float, default=None,
                    help="costmap bump_radius in m (default 0.4; the obstacle radius, 0.9, turns it off)")
+    p.add_argument("--segmenter", choices=["onnxruntime", "torch", "none"], default="onnxruntime",
+                   help="backend of the Segmenter timed beside the updates (default onnxruntime; none: leave it out)")
+    p.add_argument("--segmenter-size", nargs=2, type=int, default=[240, 320], metavar=("H", "W"),
+                   help="the Segmenter's network input (default 240 320)")
+    p.add_argument("--segmenter-threads", type=int, default=2)
+    p.add_argument("--checkpoint", default=None, help="the Segmenter's checkpoint (default: the shipped one)")
+    p.add_argument("--baseline", metavar="DIR", help="also time the costmap of the checkout at DIR (e.g. `git "
+                   "worktree add /tmp/base HEAD` before a change), interleaved, and print the speed-up")
 
 
-def _one_thread() -> set | None:
-    """One OpenCV thread on one core, as the target says; returns the cores to restore after."""
-    import cv2
+class _OneThread:
+    """One OpenCV thread on one core for the costmap, as the target says; `released()` gives the
+    Segmenter back every core and OpenCV's threads, as the node runs it."""
 
-    cv2.setNumThreads(1)  # the update has no BLAS products: numpy stays on one thread by itself
-    if not hasattr(os, "sched_setaffinity"):
-        return None
-    cores = os.sched_getaffinity(0)
-    os.sched_setaffinity(0, {min(cores)})
-    return cores
+    def __init__(self) -> None:
+        import cv2
+
+        self._cv2 = cv2
+        self.cv2_threads = cv2.getNumThreads()
+        self.cores = os.sched_getaffinity(0) if hasattr(os, "sched_setaffinity") else None
+
+    def pin(self) -> None:
+        self._cv2.setNumThreads(1)  # the update has no BLAS products: numpy stays on one thread by itself
+        if self.cores is not None:
+            os.sched_setaffinity(0, {min(self.cores)})
+
+    def release(self) -> None:
+        self._cv2.setNumThreads(self.cv2_threads)
+        if self.cores is not None:
+            os.sched_setaffinity(0, self.cores)
 
 
 def _inputs(args, profile):
@@ -70,12 +96,14 @@ def _inputs(args, profile):
     route = expert_route(world, profile)
     poses = [pose_on_route(world, route, d, profile.footprint_half_x, profile.footprint_half_y)
              for d in np.linspace(2.0, 2.0 + 0.1 * args.updates, args.updates)]
-    masks, scans = [], []
+    masks, scans, frames = [], [], []
     for pose in poses[:: max(1, len(poses) // 4)][:4]:  # a few distinct inputs, reused in turn
-        masks.append(groups_from_classes(camera.render(pose)[1]))
+        rgb, classes = camera.render(pose)
+        masks.append(groups_from_classes(classes))
+        frames.append(rgb)
         scan = lidar.scan(pose)
         scans.append(np.resize(scan, (args.points, scan.shape[1])))  # tile/trim to exactly --points
-    return poses, masks, scans, spec
+    return poses, masks, scans, frames, spec
 
 
 def run(args) -> int:
@@ -83,57 +111,125 @@ def run(args) -> int:
         raise GanavError("bench costmap: --points and --updates must be positive and the image at least 16x16")
     if args.bump_radius is not None and not 0.0 <= args.bump_radius <= 5.0:
         raise GanavError(f"bench costmap: --bump-radius {args.bump_radius} is outside 0..5 m")
-    cores = _one_thread()
+    if min(*args.segmenter_size, args.segmenter_threads) <= 0:
+        raise GanavError("bench costmap: --segmenter-size and --segmenter-threads must be positive")
+    threads = _OneThread()
     try:
-        return _measure(args)
+        return _measure(args, threads)
     finally:
-        if cores is not None:
-            os.sched_setaffinity(0, cores)
+        threads.release()
 
 
-def _measure(args) -> int:
-    from ..costmap import Costmap, CostmapConfig
+def _segmenter(args):
+    """The node's Segmenter, built before the costmap is pinned to one core: onnxruntime's threads
+    inherit the cores of the thread that makes them."""
+    if args.segmenter == "none":
+        return None
+    from ..inference import Segmenter
+
+    return Segmenter(args.checkpoint, backend=args.segmenter, input_size=tuple(args.segmenter_size),
+                     threads=args.segmenter_threads)
+
+
+def _costmap(code, args, spec, lens: bool = False):
+    """A costmap built by `code` (costmap, geometry and robots modules: this checkout's or a baseline's)."""
+    costmap_module, geometry, robots = code
+    bump = {} if args.bump_radius is None else {"bump_radius": args.bump_radius}
+    config = costmap_module.CostmapConfig(robot=args.robot, size=args.size, resolution=args.resolution,
+                                          projection=args.projection, **bump)
     from ..geometry import CameraModel
+
+    c = CameraModel.from_spec(spec)
+    camera = geometry.CameraModel(c.width, c.height, c.fx, c.fy, c.cx, c.cy, *(LENS if lens else ()))
+    return costmap_module.Costmap(config, robot=robots.load_robot(args.robot), camera=camera)
+
+
+def _code(repo: str | None):
+    if repo is None:
+        from .. import costmap, geometry, robots
+
+        return costmap, geometry, robots
+    from .baseline import baseline_module
+
+    return tuple(baseline_module(repo, m) for m in ("costmap", "geometry", "robots"))
+
+
+def _baseline_costmap(args, spec):
+    try:
+        return _costmap(_code(args.baseline), args, spec)
+    except (AttributeError, ImportError, TypeError, ValueError) as exc:  # an API this benchmark does not know
+        raise GanavError(f"--baseline {args.baseline}: its costmap cannot be built here ({exc})") from None
+
+
+class _Timed:
+    """Per-key lists of milliseconds, the first `warmup` rounds left out."""
+
+    def __init__(self, warmup: int) -> None:
+        self.warmup, self.round, self.ms = warmup, 0, {}
+
+    def add(self, key: str, seconds: float) -> None:
+        if self.round >= self.warmup:
+            self.ms.setdefault(key, []).append(seconds * 1e3)
+
+    def stats(self) -> dict:
+        return {k: {"median_ms": float(np.median(v)), "p90_ms": float(np.percentile(v, 90))}
+                for k, v in self.ms.items()}
+
+
+def _update(costmap, scan, mask, stamp, pose, timed: _Timed, prefix: str = "") -> None:
+    c0, t0 = time.process_time(), time.perf_counter()
+    costmap.update_scan(scan, stamp, pose)
+    t1 = time.perf_counter()
+    costmap.update_mask(mask, stamp + 1, pose)
+    t2 = time.perf_counter()
+    costmap.grid()
+    t3, c3 = time.perf_counter(), time.process_time()
+    for key, value in (("scan", t1 - t0), ("mask", t2 - t1), ("grid", t3 - t2), ("total", t3 - t0),
+                       ("total_cpu", c3 - c0)):
+        timed.add(prefix + key, value)
+
+
+def _measure(args, threads: _OneThread) -> int:
     from ..robots import load_robot
 
     profile = load_robot(args.robot)
-    poses, masks, scans, spec = _inputs(args, profile)
-    bump = {} if args.bump_radius is None else {"bump_radius": args.bump_radius}
-    config = CostmapConfig(robot=args.robot, size=args.size, resolution=args.resolution, projection=args.projection,
-                           **bump)
-    pinhole = CameraModel.from_spec(spec)
-    costmap = Costmap(config, robot=profile, camera=pinhole)
-    lens_camera = CameraModel(pinhole.width, pinhole.height, pinhole.fx, pinhole.fy, pinhole.cx, pinhole.cy, *LENS)
-    lensed = Costmap(config, robot=profile, camera=lens_camera)
+    poses, masks, scans, frames, spec = _inputs(args, profile)
+    segmenter = _segmenter(args)
+    costmap = _costmap(_code(None), args, spec)
+    lensed = _costmap(_code(None), args, spec, lens=True)
+    baseline = _baseline_costmap(args, spec) if args.baseline else None
+    threads.pin()
     stamp = 1_000_000_000
-    timings = {"scan": [], "mask": [], "grid": [], "total": [], "total_cpu": [], "mask_lens": []}
+    timed = _Timed(warmup=3)  # the first three rounds warm caches up and are not counted
 
-    def lens_update(scan, mask, pose) -> float:
+    def lens_update(scan, mask, stamp, pose) -> None:
         if args.projection == "elevation":  # the same heights to project onto (not timed)
             lensed.update_scan(scan, stamp, pose)
         start = time.perf_counter()
         lensed.update_mask(mask, stamp + 1, pose)
-        return time.perf_counter() - start
+        timed.add("mask_lens", time.perf_counter() - start)
 
-    for i in range(args.updates + 3):  # the first three warm caches up and are not counted
+    def segment(frame) -> None:
+        threads.release()
+        start = time.perf_counter()
+        segmenter(frame)
+        timed.add("segmenter", time.perf_counter() - start)
+        threads.pin()
+
+    for i in range(args.updates + 3):
+        timed.round = i
         pose = poses[i % len(poses)].matrix()
-        scan, mask = scans[i % len(scans)], masks[i % len(masks)]
-        lens_first = i % 2 == 1  # alternate the order, so neither update always finds the caches warm
-        lens_s = lens_update(scan, mask, pose) if lens_first else 0.0
-        c0, t0 = time.process_time(), time.perf_counter()
-        costmap.update_scan(scan, stamp, pose)
-        t1 = time.perf_counter()
-        costmap.update_mask(mask, stamp + 1, pose)
-        t2 = time.perf_counter()
-        costmap.grid()
-        t3, c3 = time.perf_counter(), time.process_time()
-        if not lens_first:
-            lens_s = lens_update(scan, mask, pose)
+        inputs = (scans[i % len(scans)], masks[i % len(masks)], stamp, pose)
+        steps = [partial(_update, costmap, *inputs, timed), partial(lens_update, *inputs)]
+        if baseline is not None:
+            steps.append(partial(_update, baseline, *inputs, timed, "baseline_"))
+        if segmenter is not None:
+            steps.append(partial(segment, frames[i % len(frames)]))
+        # Alternate the order, so neither update always finds the caches warm.
+        for step in (steps if i % 2 == 0 else steps[::-1]):
+            step()
         stamp += 100_000_000
-        if i >= 3:
-            for key, value in zip(timings, (t1 - t0, t2 - t1, t3 - t2, t3 - t0, c3 - c0, lens_s)):
-                timings[key].append(value * 1e3)
-    stats = {k: {"median_ms": float(np.median(v)), "p90_ms": float(np.percentile(v, 90))} for k, v in timings.items()}
+    stats = timed.stats()
     lens_ratio = stats["mask_lens"]["median_ms"] / max(stats["mask"]["median_ms"], 1e-9)
     rows, cols = costmap.window.rows, costmap.window.cols
     print(f"Costmap update, one thread: {args.width}x{args.height} mask + {args.points} points into {rows}x{cols} "
@@ -149,10 +245,28 @@ def _measure(args) -> int:
     model, coefficients = LENS
     print(f"lens: the mask update through a {model} lens (k1 = {coefficients[0]}), interleaved with the one "
           f"without, takes {lens_ratio:.2f}x its median (target <= {LENS_TARGET_RATIO}x; {lens_verdict} it)")
+    extra = {}
+    if baseline is not None:
+        extra["baseline"] = str(args.baseline)
+        extra["speedup"] = stats["baseline_total"]["median_ms"] / max(stats["total"]["median_ms"], 1e-9)
+        print(f"baseline (the checkout at {args.baseline}), interleaved: " + ", ".join(
+            f"{key} {stats['baseline_' + key]['median_ms']:.2f}" for key in ("scan", "mask", "grid", "total"))
+            + f" ms median; this checkout's update is {extra['speedup']:.2f}x as fast")
+    if segmenter is not None:
+        h, w = args.segmenter_size
+        ratio = stats["total"]["median_ms"] / max(stats["segmenter"]["median_ms"], 1e-9)
+        extra["segmenter_ratio"] = ratio
+        extra["segmenter_spec"] = {"variant": segmenter.meta.get("variant"), "backend": args.segmenter,
+                                   "input_size": [h, w], "threads": args.segmenter_threads}
+        verdict = "meets" if ratio <= SEGMENTER_TARGET_RATIO else "misses"
+        print(f"segmenter: {segmenter.meta.get('variant')} on {args.segmenter} at {h} x {w}, "
+              f"{args.segmenter_threads} threads, interleaved: {stats['segmenter']['median_ms']:.1f} "
+              f"({stats['segmenter']['p90_ms']:.1f}) ms; the update takes {ratio:.2f}x its median "
+              f"(target <= {SEGMENTER_TARGET_RATIO}x; {verdict} it)")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"width": args.width, "height": args.height, "points": args.points, "rows": rows, "cols": cols,
                        "projection": args.projection, "robot": args.robot, **stats,
                        "lens": {"distortion_model": model, "distortion": list(coefficients)},
-                       "lens_ratio": lens_ratio}, f, indent=1)
+                       "lens_ratio": lens_ratio, **extra}, f, indent=1)
     return 0

@@ -215,6 +215,10 @@ class _Neighbourhoods:
     def fit(self, z: np.ndarray, spread: np.ndarray | None = None):
         """(dz/dx, dz/dy, residual variance or None) of the least-squares plane per window; `spread`
         adds each cell's own height variance to the residual."""
+        return self._fit(z, spread)[:3]
+
+    def _fit(self, z: np.ndarray, spread: np.ndarray | None = None):
+        """`fit`'s figures and the windows' mean heights."""
         r, w, x, y = self.radius, self.w, self.x, self.y
         wz = w * z
         mz = _box(wz, r) * self.inv
@@ -223,19 +227,16 @@ class _Neighbourhoods:
         a = (self.cyy * cxz - self.cxy * cyz) * self.inv_det
         b = (self.cxx * cyz - self.cxy * cxz) * self.inv_det
         if spread is None:
-            return a, b, None
+            return a, b, None, mz
         czz = _box(wz * z + spread, r) * self.inv - mz * mz
         # Residual variance of z - (a x + b y) (the ridge is not part of the data).
         residual = (czz - 2 * (a * cxz + b * cyz) + a * a * (self.cxx - self.ridge) + 2 * a * b * self.cxy
                     + b * b * (self.cyy - self.ridge))
-        return a, b, residual
-
+        return a, b, residual, mz
 
     def level(self, z: np.ndarray) -> np.ndarray:
         """The least-squares plane of each window evaluated at the window's own centre cell."""
-        r, w = self.radius, self.w
-        mz = _box(w * z, r) * self.inv
-        a, b, _ = self.fit(z)
+        a, b, _, mz = self._fit(z)
         return mz + a * (self.x - self.mx) + b * (self.y - self.my)
 
 
