@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from ganav_core.errors import GanavError
+from ganav_core.errors import GanavError, os_error_line
 
 
 def _replay(args) -> int:
@@ -217,9 +217,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except GanavError as exc:
+    except (GanavError, OSError) as exc:
         name = " ".join([args.command, *([args.bag_command] if getattr(args, "bag_command", None) else [])])
-        print(f"ganav-ros {name}: error: {exc}", file=sys.stderr)
+        line = os_error_line(exc) if isinstance(exc, OSError) else exc
+        print(f"ganav-ros {name}: error: {line}", file=sys.stderr)
         return 2
 
 

@@ -66,3 +66,23 @@ def test_cli_rejects_unknown_variant_names(capsys):
 def test_cli_rejects_non_positive_sizes(capsys):
     assert main(["model-info", "--variant", "ganav-r32", "--size", "0", "64"]) == 2
     assert "--size: height and width must be positive" in capsys.readouterr().err
+
+
+def test_a_file_system_error_is_one_line_naming_the_path(tmp_path):
+    """An output folder under a broken link (an unmounted disk): one line with the path, exit 2."""
+    (tmp_path / "runs").symlink_to(tmp_path / "unmounted")
+    proc = subprocess.run([sys.executable, "-m", "ganav_core.cli", "sim", "dataset", "--out",
+                           str(tmp_path / "runs" / "set"), "--n", "1", "--seed", "1", "--width", "64", "--height",
+                           "48"], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == [f"ganav sim: error: File exists: {tmp_path / 'runs'} (a link to "
+                                                f"{tmp_path / 'unmounted'}, which does not exist)"]
+
+
+def test_os_error_lines():
+    from ganav_core.errors import os_error_line
+
+    assert os_error_line(PermissionError(13, "Permission denied", "/data/x")) == "Permission denied: /data/x"
+    moved = OSError(18, "Invalid cross-device link", "/a", None, "/b")
+    assert os_error_line(moved) == "Invalid cross-device link: /a -> /b"
+    assert os_error_line(OSError("disk on fire")) == "OSError (disk on fire)"

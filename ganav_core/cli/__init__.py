@@ -1,7 +1,8 @@
 """`ganav`: the core command line. Each subcommand lives in its own module here.
 
 A module registers itself with `register(subparsers)` and sets `func(args) -> int` on its parser.
-A GanavError anywhere becomes one line on stderr and exit status 2; no traceback.
+A GanavError anywhere becomes one line on stderr and exit status 2; no traceback. So does a file-system
+error (OSError) no command anticipated: the line names the path.
 """
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import argparse
 import importlib
 import sys
 
-from ..errors import GanavError
+from ..errors import GanavError, os_error_line
 
 # Subcommand modules, in the order `ganav --help` lists them.
 COMMAND_MODULES = ["model_info", "train", "eval", "predict", "export", "sim", "bag", "bench"]
@@ -30,6 +31,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except GanavError as exc:
         print(f"ganav {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"ganav {args.command}: error: {os_error_line(exc)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"ganav {args.command}: interrupted", file=sys.stderr)
