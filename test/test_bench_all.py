@@ -79,7 +79,8 @@ def test_report_puts_the_costmap_beside_its_baseline_and_the_segmenter():
         return {"median_ms": median, "p90_ms": median + 1.0}
 
     costmap = {"width": 640, "height": 480, "points": 30000, "rows": 200, "cols": 200, "projection": "flat",
-               "baseline": "/tmp/base", "segmenter": ms(30.0), "segmenter_ratio": 0.3,
+               "baseline": "/tmp/base", "segmenter": ms(30.0), "segmenter_after_update": ms(40.0),
+               "segmenter_ratio": 0.3,
                "segmenter_spec": {"variant": "ganav-r16", "backend": "onnxruntime", "threads": 2,
                                   "input_size": [240, 320]}}
     for key, after, before in (("scan", 8.0, 10.0), ("mask", 1.0, 1.0), ("grid", 0.5, 0.5), ("total", 9.5, 11.5),
@@ -88,7 +89,8 @@ def test_report_puts_the_costmap_beside_its_baseline_and_the_segmenter():
     text = "\n".join(_costmap_planner_section({"costmap": costmap, "planner": {"error": "skipped"}}))
     assert "| scan | 10.00 | 8.00 | 9.00 | 1.25 |" in text, text
     assert "| total | 11.50 | 9.50 | 10.50 | 1.21 |" in text
-    assert "30.0 ms median, so an update takes **0.30x**" in text
+    assert "30.0 ms median back to back (and 40.0 ms on a frame right after an update" in text
+    assert "an update takes **0.30x** the back-to-back inference" in text
 
 
 def test_restamped_bytes_deserialise_with_the_new_stamp():

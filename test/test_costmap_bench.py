@@ -37,6 +37,7 @@ def test_bench_costmap_times_the_segmenter_and_a_baseline_checkout_beside_the_up
                                          "threads": 1}
     assert figures["segmenter_ratio"] == pytest.approx(figures["total"]["median_ms"]
                                                        / figures["segmenter"]["median_ms"])
+    assert figures["segmenter_after_update"]["median_ms"] > 0  # the first frame after an update, timed apart
     assert "the update takes" in printed and "target <= 0.5x" in printed
     assert figures["baseline"] == str(repo)
     assert figures["speedup"] == pytest.approx(figures["baseline_total"]["median_ms"] / figures["total"]["median_ms"])

@@ -288,8 +288,10 @@ def _costmap_planner_section(results: dict) -> list[str]:
             lines += [f"Beside it, interleaved update by update on every core as the node runs it, the node's "
                       f"Segmenter ({seg['variant']}, {seg['backend']}, {seg['threads']} threads, network input "
                       f"{seg['input_size'][0]} x {seg['input_size'][1]}) on the synthetic camera's frames: "
-                      f"{_f(cm['segmenter']['median_ms'])} ms median, so an update takes "
-                      f"**{_f(cm['segmenter_ratio'], 2)}x** the inference it follows (target at most 0.5x).", ""]
+                      f"{_f(cm['segmenter']['median_ms'])} ms median back to back (and "
+                      f"{_f(cm.get('segmenter_after_update', {}).get('median_ms'))} ms on a frame right after an "
+                      f"update, as in the node), so an update takes **{_f(cm['segmenter_ratio'], 2)}x** the "
+                      "back-to-back inference (target at most 0.5x).", ""]
     pl = results.get("planner")
     problem = _failed(pl)
     if problem:

@@ -13,9 +13,11 @@ projecting through the lens reads as a ratio of two figures measured together. T
 
 The node's Segmenter (the shipped GA-Nav-r16 on onnxruntime, 2 threads, network input 240 x 320 by
 default) segments the synthetic camera's frames interleaved with the updates, on every core as the
-node runs it, so the update reads as a share of the inference it follows. Target: the update's
-median at most half of the Segmenter's. `--baseline DIR` adds the costmap of another checkout (a
-worktree of an earlier commit) to the interleaving, for before and after.
+node runs it, so the update reads as a share of the inference it follows: two frames per round, the
+first right after the costmap's work (as in the node), the second back to back (the faster figure,
+which the target uses). Target: the update's median at most half of the Segmenter's.
+`--baseline DIR` adds the costmap of another checkout (a worktree of an earlier commit) to the
+interleaving, for before and after.
 """
 from __future__ import annotations
 
@@ -120,15 +122,17 @@ def run(args) -> int:
         threads.release()
 
 
-def _segmenter(args):
-    """The node's Segmenter, built before the costmap is pinned to one core: onnxruntime's threads
-    inherit the cores of the thread that makes them."""
+def _segmenter(args, frame):
+    """The node's Segmenter, built and run once before the costmap is pinned to one core: onnxruntime
+    makes its threads at the first run, and they keep the cores of the thread that made them."""
     if args.segmenter == "none":
         return None
     from ..inference import Segmenter
 
-    return Segmenter(args.checkpoint, backend=args.segmenter, input_size=tuple(args.segmenter_size),
-                     threads=args.segmenter_threads)
+    segmenter = Segmenter(args.checkpoint, backend=args.segmenter, input_size=tuple(args.segmenter_size),
+                          threads=args.segmenter_threads)
+    segmenter(frame)
+    return segmenter
 
 
 def _costmap(code, args, spec, lens: bool = False):
@@ -194,7 +198,7 @@ def _measure(args, threads: _OneThread) -> int:
 
     profile = load_robot(args.robot)
     poses, masks, scans, frames, spec = _inputs(args, profile)
-    segmenter = _segmenter(args)
+    segmenter = _segmenter(args, frames[0])
     costmap = _costmap(_code(None), args, spec)
     lensed = _costmap(_code(None), args, spec, lens=True)
     baseline = _baseline_costmap(args, spec) if args.baseline else None
@@ -210,10 +214,13 @@ def _measure(args, threads: _OneThread) -> int:
         timed.add("mask_lens", time.perf_counter() - start)
 
     def segment(frame) -> None:
+        # Twice: the first frame finds caches and threads as the costmap left them (as in the node), the
+        # second runs right after it (as a Segmenter benchmark times it, the faster figure).
         threads.release()
-        start = time.perf_counter()
-        segmenter(frame)
-        timed.add("segmenter", time.perf_counter() - start)
+        for key in ("segmenter_after_update", "segmenter"):
+            start = time.perf_counter()
+            segmenter(frame)
+            timed.add(key, time.perf_counter() - start)
         threads.pin()
 
     for i in range(args.updates + 3):
@@ -261,8 +268,10 @@ def _measure(args, threads: _OneThread) -> int:
         verdict = "meets" if ratio <= SEGMENTER_TARGET_RATIO else "misses"
         print(f"segmenter: {segmenter.meta.get('variant')} on {args.segmenter} at {h} x {w}, "
               f"{args.segmenter_threads} threads, interleaved: {stats['segmenter']['median_ms']:.1f} "
-              f"({stats['segmenter']['p90_ms']:.1f}) ms; the update takes {ratio:.2f}x its median "
-              f"(target <= {SEGMENTER_TARGET_RATIO}x; {verdict} it)")
+              f"({stats['segmenter']['p90_ms']:.1f}) ms back to back, "
+              f"{stats['segmenter_after_update']['median_ms']:.1f} ms on a frame right after an update; "
+              f"the update takes {ratio:.2f}x the back-to-back median (target <= {SEGMENTER_TARGET_RATIO}x; "
+              f"{verdict} it)")
     if args.json:
         with open(args.json, "w") as f:
             json.dump({"width": args.width, "height": args.height, "points": args.points, "rows": rows, "cols": cols,
