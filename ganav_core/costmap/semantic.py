@@ -220,9 +220,9 @@ class SemanticProjector:
             half_view = cam.max_view_angle + np.radians(10.0)
         else:
             half_view = np.arctan2(0.5 * cam.width, cam.fx) + np.radians(10.0)
-        near_or_inside = (np.abs(np.arctan2(dy, dx)) <= half_view) | (np.hypot(dx, dy) < 1.0)
-        occluders = np.flatnonzero((reach_sq.ravel() <= self.max_range ** 2) & (dx > -window.resolution)
-                                   & near_or_inside)
+        ahead = np.flatnonzero((reach_sq.ravel() <= self.max_range ** 2) & (dx > -window.resolution))
+        ax, ay = dx[ahead], dy[ahead]  # the angles only where they can matter: arctan2 is the costly part
+        occluders = ahead[(np.abs(np.arctan2(ay, ax)) <= half_view) | (np.hypot(ax, ay) < 1.0)]
         visible = self._unoccluded(candidates, occluders, dx, dy, z.ravel() - origin[2], window.resolution)
         candidates, u, v = candidates[visible], u[visible], v[visible]
         groups = np.full(window.rows * window.cols, NOT_SEEN, np.uint8)
@@ -251,7 +251,7 @@ class SemanticProjector:
         bins = np.repeat(first, count) + np.arange(owner.size) - np.repeat(np.cumsum(count) - count, count)
         r_far = self.max_range + 2.0 * resolution + 1.0  # > any distance: bins never overlap in `key`
         key = bins * r_far + r_occ[owner]
-        order = np.argsort(key, kind="stable")
+        order = np.argsort(key)  # ties (same bin and distance) may come in any order: the running maximum is the same
         key, bins = key[order], bins[order]
         elevation = np.arctan2(dz[occluders], r_occ)[owner][order]
         span = 4.0  # > the range of elevation angles
