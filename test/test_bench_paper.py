@@ -91,6 +91,7 @@ def test_a_difference_is_noise_unless_it_exceeds_twice_the_larger_seed_deviation
     assert verdicts["GA head over linear fusion at 1/8"] == "within noise"  # 0.8 <= 2 x 0.5
     assert verdicts["GA-Nav-r8 over SegFormer-B0"] == "contradicts the paper"  # -1.5, paper +2.25
     assert verdicts["GA-Nav-r16 over SegFormer-B0"] == "noise unknown (one seed)"
+    assert verdicts["1/8 over 1/16 bottleneck"] == "noise unknown (one seed)"  # r16 has no spread here
 
 
 def test_train_then_report_tabulates_the_eval_figures_of_every_run(tmp_path, capsys):

@@ -238,6 +238,7 @@ def comparisons(report: dict, set_name: str) -> list[dict]:
               ("r16", "linear_r16", "GA head over linear fusion at 1/16", 87.07 - 79.61),
               ("r32", "linear_r32", "GA head over linear fusion at 1/32", 84.90 - 76.81),
               ("r16", "r16_no_ga", "GA loss on over off (r16)", None),
+              ("r8", "r16", "1/8 over 1/16 bottleneck", 89.08 - 87.07),
               ("r8", "r32", "1/8 over 1/32 bottleneck", 89.08 - 84.90),
               ("r16", "r32", "1/16 over 1/32 bottleneck", 87.07 - 84.90),
               ("r16", "segformer", "GA-Nav-r16 over SegFormer-B0", 87.07 - 86.83),
