@@ -80,8 +80,8 @@ def test_dds_helpers_point_at_the_shipped_profile():
 # Frames over DDS: two processes running this file
 
 
-def _pattern_base() -> np.ndarray:
-    return (np.arange(FRAME_BYTES, dtype=np.uint32) * 7 % 251).astype(np.uint16)
+def _pattern_base(nbytes: int = FRAME_BYTES) -> np.ndarray:
+    return (np.arange(nbytes, dtype=np.uint32) * 7 % 251).astype(np.uint16)
 
 
 def _frame(base: np.ndarray, index: int) -> np.ndarray:
@@ -95,7 +95,7 @@ def _qos():
     return QoSProfile(depth=5, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST)
 
 
-def _publish(frames: int, rate_hz: float, match_timeout: float) -> dict:
+def _publish(frames: int, rate_hz: float, match_timeout: float, width: int = WIDTH, height: int = HEIGHT) -> dict:
     import rclpy
     from sensor_msgs.msg import Image
 
@@ -107,8 +107,8 @@ def _publish(frames: int, rate_hz: float, match_timeout: float) -> dict:
         time.sleep(0.05)
     matched = pub.get_subscription_count() >= 1
     time.sleep(0.5)  # the reader's locators settle after matching
-    base = _pattern_base()
-    msg = Image(height=HEIGHT, width=WIDTH, encoding="rgb8", step=WIDTH * 3)
+    base = _pattern_base(width * height * 3)
+    msg = Image(height=height, width=width, encoding="rgb8", step=width * 3)
     start = time.monotonic()
     publish_s = []
     for index in range(frames if matched else 0):
@@ -136,21 +136,21 @@ def _mapped_segments() -> dict[str, int]:
     return sizes
 
 
-def _subscribe(frames: int, timeout: float, quiet_after: float) -> dict:
+def _subscribe(frames: int, timeout: float, quiet_after: float, width: int = WIDTH, height: int = HEIGHT) -> dict:
     import rclpy
     from sensor_msgs.msg import Image
 
     rclpy.init()
     node = rclpy.create_node("dds_profile_test_subscriber")
     own = set(_mapped_segments())  # this participant's own segment
-    base = _pattern_base()
+    base = _pattern_base(width * height * 3)
     got: dict[int, bool] = {}
     last = [time.monotonic()]
 
     def on_image(msg) -> None:
         data = np.frombuffer(msg.data, np.uint8)
         index = msg.header.stamp.sec
-        intact = (msg.width, msg.height, data.size) == (WIDTH, HEIGHT, FRAME_BYTES) and \
+        intact = (msg.width, msg.height, data.size) == (width, height, width * height * 3) and \
             np.array_equal(data, _frame(base, index))
         got[index] = got.get(index, True) and intact
         last[0] = time.monotonic()
@@ -174,11 +174,12 @@ def _worker(argv: list[str]) -> int:
     p.add_argument("--frames", type=int, default=30)
     p.add_argument("--rate", type=float, default=10.0)
     p.add_argument("--timeout", type=float, default=15.0)
+    p.add_argument("--size", type=int, nargs=2, default=[WIDTH, HEIGHT], metavar=("W", "H"))
     args = p.parse_args(argv)
     if args.role == "pub":
-        result = _publish(args.frames, args.rate, args.timeout)
+        result = _publish(args.frames, args.rate, args.timeout, *args.size)
     else:
-        result = _subscribe(args.frames, args.timeout, quiet_after=2.0)
+        result = _subscribe(args.frames, args.timeout, 2.0, *args.size)
     print("RESULT " + json.dumps(result), flush=True)  # before shutting down: the test needs no more
     import rclpy
 
@@ -228,10 +229,12 @@ def _result(proc: subprocess.Popen, before: str = "") -> dict:
     raise AssertionError(f"no result (exit {proc.poll()}): {out[-2000:]}")
 
 
-def run_pair(publisher_profile: bool, subscriber_profile: bool, frames: int = 30, rate_hz: float = 10.0) -> tuple:
-    """Subscriber first (it waits), then the publisher: both results."""
+def run_pair(publisher_profile: bool, subscriber_profile: bool, frames: int = 30, rate_hz: float = 10.0,
+             size: tuple[int, int] = (WIDTH, HEIGHT)) -> tuple:
+    """Subscriber first (it waits), then the publisher: both results. `size`: rgb8 frames (W, H)."""
     me = [sys.executable, str(Path(__file__).resolve())]
-    sub = subprocess.Popen(me + ["sub", "--frames", str(frames), "--timeout", "25"], env=_env(subscriber_profile),
+    wh = ["--size", str(size[0]), str(size[1])]
+    sub = subprocess.Popen(me + ["sub", "--frames", str(frames), "--timeout", "25", *wh], env=_env(subscriber_profile),
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         started = ""
@@ -242,7 +245,7 @@ def run_pair(publisher_profile: bool, subscriber_profile: bool, frames: int = 30
                 raise AssertionError(f"subscriber exited: {started[-2000:]}")
             started += line
         _check_console(started)
-        pub = subprocess.Popen(me + ["pub", "--frames", str(frames), "--rate", str(rate_hz), "--timeout", "10"],
+        pub = subprocess.Popen(me + ["pub", "--frames", str(frames), "--rate", str(rate_hz), "--timeout", "10", *wh],
                                env=_env(publisher_profile), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                                text=True)
         try:
@@ -266,17 +269,22 @@ def test_1280x720_rgb8_frames_arrive_intact_over_shared_memory_with_the_profile(
 
 
 def test_a_publisher_without_the_profile_still_reaches_a_subscriber_with_it():
-    # Without the profile each frame goes as UDP fragments, which a busy 2-core host can lose all of
-    # in one 2 s burst (seen once in a full suite run); reaching the subscriber in one of two runs is
-    # the claim, and a real mismatch fails both.
-    for _ in range(2):
-        sent, got = run_pair(publisher_profile=False, subscriber_profile=True, frames=20, rate_hz=10.0)
-        if got["received"] >= 1:
-            break
+    """A driver without the profile (Fast DDS's defaults) and a node with it find each other and
+    exchange frames that the default 512 kB segment holds (320 x 240 rgb8, 230 kB)."""
+    sent, got = run_pair(publisher_profile=False, subscriber_profile=True, frames=20, rate_hz=10.0, size=(320, 240))
     assert sent["matched"], "discovery between the two configurations failed"
-    assert got["received"] >= 1 and got["intact"] == got["received"], got
-    # The segment that carries frames is the sender's: here Fast DDS's default one, under one frame.
-    assert got["publisher_segments"] and max(got["publisher_segments"]) < FRAME_BYTES, got
+    assert got["received"] >= 10 and got["intact"] == got["received"], got
+
+
+def test_large_frames_from_a_publisher_without_the_profile_come_intact_or_not_at_all():
+    """1280 x 720 rgb8 frames (2.76 MB) from a publisher on Fast DDS's defaults: its own 512 kB segment
+    carries them (the segment is the sender's), so most are lost, and on some hosts every one (seen on
+    a 2-core VM); whatever arrives is whole. docs/robot.md and the profile's comment say so."""
+    sent, got = run_pair(publisher_profile=False, subscriber_profile=True, frames=20, rate_hz=10.0)
+    assert sent["matched"] and sent["sent"] == 20, sent
+    assert got["intact"] == got["received"], got  # no torn frame
+    if got["received"]:  # the segment that carried them is Fast DDS's default one, under one frame
+        assert got["publisher_segments"] and max(got["publisher_segments"]) < FRAME_BYTES, got
 
 
 if __name__ == "__main__":

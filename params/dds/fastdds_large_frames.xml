@@ -13,7 +13,8 @@
   SENDER (it writes each message into its own segment; readers map that segment and take it from
   there). Without this profile most raw 640 x 480 rgb8 frames (922 kB) at 10 Hz are lost, and a
   camera driver without it keeps losing large frames even when every node has it. Such a driver
-  still finds the nodes (discovery is UDP on 127.0.0.1 either way), it only loses frames.
+  still finds the nodes (discovery is UDP on 127.0.0.1 either way) and delivers small frames; of
+  1280 x 720 rgb8 frames it loses most, on a loaded 2-core machine every one.
 
   What it sets:
   - Shared memory: a 32 MiB segment. A writer splits every sample into fragments of the smallest
