@@ -199,8 +199,8 @@ def _measure(args, threads: _OneThread) -> int:
     profile = load_robot(args.robot)
     poses, masks, scans, frames, spec = _inputs(args, profile)
     segmenter = _segmenter(args, frames[0])
-    costmap = _costmap(_code(None), args, spec)
-    lensed = _costmap(_code(None), args, spec, lens=True)
+    code = _code(None)
+    costmap, lensed = _costmap(code, args, spec), _costmap(code, args, spec, lens=True)
     baseline = _baseline_costmap(args, spec) if args.baseline else None
     threads.pin()
     stamp = 1_000_000_000
