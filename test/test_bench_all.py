@@ -9,7 +9,8 @@ from ganav_core.checkpoint import save_checkpoint
 from ganav_core.cli import main
 from ganav_core.groups.grouping import load_grouping
 from ganav_core.model import build_model
-from ganav_ros.latency_bench import _restamp, _stamp_of, configuration_env
+from ganav_ros.latency_bench import configuration_env
+from ganav_ros.latency_probe import restamp, stamp_of
 
 MS = 1_000_000  # ns
 
@@ -99,8 +100,8 @@ def test_restamped_bytes_deserialise_with_the_new_stamp():
     store = m.typestore()
     template = bytes(store.serialize_cdr(m.image_msg(np.zeros((4, 6, 3), np.uint8), 0, "camera_optical"), m.IMAGE))
     stamp = 1_700_000_123_456_789_012
-    data = _restamp(template, stamp)
-    assert _stamp_of(data) == stamp and len(data) == len(template)
+    data = restamp(template, stamp)
+    assert stamp_of(data) == stamp and len(data) == len(template)
     msg = store.deserialize_cdr(data, m.IMAGE)
     assert m.stamp_ns(msg) == stamp and msg.width == 6 and msg.header.frame_id == "camera_optical"
 
