@@ -197,10 +197,10 @@ class FailureWatch:
             if gl:
                 f.update(self.goal_facts(costmap, goal))
             if outcome == TrialOutcome.NO_PATH:
-                f["open_without_inflation"] = _open_without_inflation(pgrid, (x, y), (goal.x, goal.y))
+                f["open_without_inflation"] = open_without_inflation(pgrid, (x, y), (goal.x, goal.y))
             if outcome in (TrialOutcome.STUCK, TrialOutcome.TIMEOUT, TrialOutcome.RECOVERY_FAILED):
                 reach = pgrid.radius + 0.25
-                f.update(reach_m=reach, lethal_sectors=_lethal_sectors(pgrid, x, y, reach))
+                f.update(reach_m=reach, lethal_sectors=lethal_sectors(pgrid, x, y, reach))
         if outcome in (TrialOutcome.STUCK, TrialOutcome.TIMEOUT, TrialOutcome.RECOVERY_FAILED):
             t = xyz[-1][0]
             window = min(self.config.stuck_time, t)
@@ -224,7 +224,7 @@ class FailureWatch:
         return FailureFacts(**f), snapshot
 
 
-def _open_without_inflation(pgrid, start_xy, goal_xy) -> bool:
+def open_without_inflation(pgrid, start_xy, goal_xy) -> bool:
     """The robot's cell reaches the goal's (or, for a goal outside the window, the window edge) through
     non-lethal cells (8-connected, as the search)."""
     import cv2
@@ -241,7 +241,7 @@ def _open_without_inflation(pgrid, start_xy, goal_xy) -> bool:
     return bool(np.any(edge == mine))
 
 
-def _lethal_sectors(pgrid, x: float, y: float, reach: float) -> int:
+def lethal_sectors(pgrid, x: float, y: float, reach: float) -> int:
     """How many of 8 directions round (x, y) hold a lethal cell within `reach` metres."""
     res = pgrid.resolution
     row, col, inside = pgrid.lookup(x, y)
