@@ -132,6 +132,47 @@ def test_the_costmap_holds_a_narrow_obstacle_that_reads_lower_and_forgets_it_on_
     assert not held.window["obstacle_core"].any() and not (held.layer("elevation") == 100).any()
 
 
+def test_a_held_rock_out_of_view_for_the_decay_time_stays_lethal_and_when_seen_again_from_the_blind_ring():
+    """Off-road seed 9, Husky: a rock held lethal was not hit by a beam for the decay time while the
+    robot waited 5-6 m off (beyond its 4.2 m keep radius); its cells decayed, and coming back the
+    robot saw only its top from inside the 3.5 m blind ring, none of the ground round it, read it
+    flat and drove onto it. A held core does not decay; the ground round it does."""
+    rock = (6.0, 0.0, 0.4, 0.23)
+    config = CostmapConfig(robot="husky")
+    start = planar_pose_matrix(0.0, 0.0, 0.0)
+    ground = cast(start @ base_from_lidar(HUSKY.lidar_mount))
+    near = ground[np.hypot(ground[:, 0], ground[:, 1]) < 4.0]  # returns that miss the rock
+    late = int((config.decay_time + 2.0) * 1e9)
+    close = planar_pose_matrix(3.0, 0.0, 0.0)  # 3 m from the rock: only its top in view
+
+    def run(terrain, seen_first=True):
+        costmap = Costmap(config, robot=HUSKY, terrain=terrain)
+        if seen_first:
+            costmap.update_scan(cast(start @ base_from_lidar(HUSKY.lidar_mount), domes=[rock]), 1_000_000_000, start)
+        costmap.update_scan(near, late, start)
+        cells = footprint_cells(costmap, 5.6, 6.4, -0.4, 0.4)
+        decayed = (costmap.layer("elevation")[cells] == 100).sum()
+        assert not costmap.window["count"][footprint_cells(costmap, 6.7, 7.5, -0.4, 0.4)].any()  # its ground decayed
+        costmap.update_scan(cast(close @ base_from_lidar(HUSKY.lidar_mount), domes=[rock]), late + 100_000_000, close)
+        cells = footprint_cells(costmap, 5.6, 6.4, -0.4, 0.4)  # the window moved with the robot
+        return costmap, decayed, (costmap.layer("elevation")[cells] == 100).sum()
+
+    _, after_decay, seen_again = run(TERRAIN)
+    assert after_decay > 0 and seen_again > 0
+    # Without the hysteresis the rock decays, and so it does where it was never seen: the same
+    # reading from 3 m is flat.
+    _, plain_decayed, plain_again = run(dataclasses.replace(TERRAIN, obstacle_hold_fraction=1.0))
+    assert plain_decayed == 0 and plain_again == 0
+    assert run(TERRAIN, seen_first=False)[2] == 0
+    # A clear forgets it (6 m off, beyond the 4.2 m a clear keeps round the robot).
+    cleared = Costmap(config, robot=HUSKY, terrain=TERRAIN)
+    cleared.update_scan(cast(start @ base_from_lidar(HUSKY.lidar_mount), domes=[rock]), 1_000_000_000, start)
+    cleared.update_scan(near, late, start)
+    assert (cleared.layer("elevation") == 100).any()
+    cleared.clear_outside(2.0)
+    assert not (cleared.layer("elevation") == 100).any()
+
+
 @pytest.mark.parametrize("key, value", [("obstacle_hold_fraction", 1.5), ("obstacle_grow_radius", -0.1),
                                         ("obstacle_hold_support", 1.2)])
 def test_hysteresis_settings_out_of_range_are_refused_by_name(key, value):

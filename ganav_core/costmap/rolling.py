@@ -12,7 +12,8 @@ are measured from it.
 
 Every update first moves the window to the robot, then drops cells older than `decay_time`
 behind the newest stamp seen, except within `decay_keep_radius` of the robot: what the sensors saw
-there (a low rock now under the LiDAR's lowest beam) stays until it is measured again. Each cell
+there (a low rock now under the LiDAR's lowest beam) stays until it is measured again. The cores
+of obstacles the hysteresis holds (the Husky's) do not decay either. Each cell
 keeps the stamp of its last observation (`age`). `clear_outside(radius)` forgets everything
 further than `radius` (at least the keep radius) from the robot (a recovery behaviour, as Nav2's
 "clear except region").
@@ -180,7 +181,10 @@ class Costmap:
         stale = (w["semantic_stamp"] < before) & ~self._keep
         w["semantic"][stale] = UNKNOWN
         if elevation:
-            self._forget((w["elevation_stamp"] < before) & (w["count"] > 0) & ~self._keep)
+            # A held obstacle's core does not decay: a rock not hit by a beam for the decay time
+            # and then seen only by its top, its ground unmeasured, would read flat. It goes when
+            # measured clearly lower with its ground, on a clear, or out of the window.
+            self._forget((w["elevation_stamp"] < before) & (w["count"] > 0) & ~self._keep & ~w["obstacle_core"])
 
     def _forget(self, cells: np.ndarray) -> None:
         """Drop the elevation statistics of these cells (their stamps stay: they count as stale)."""
