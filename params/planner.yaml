@@ -14,7 +14,8 @@
     clear_topic: ganav/clear_costmap  # std_msgs/Float32: recovery asks costmap_node to clear beyond r m
     path_topic: ganav/path
     cmd_vel_topic: cmd_vel
-    stamped_cmd_vel: ""            # "" = the robot profile's type (Clearpath Jazzy: TwistStamped); true/false override
+    # stamped_cmd_vel: true        # unset = the robot profile's type (Clearpath Jazzy: TwistStamped); true/false
+                                   # override (left unset here, not "": a later file could not make it true/false)
     control_rate: 10.0             # Hz: /cmd_vel on new odometry at most this often, and at least this often; also at once on a new costmap
     replan_rate: 2.0               # Hz, /ganav/path on every replan (at least 1 Hz)
     max_replan_rate: 5.0           # Hz cap on the replans a costmap that blocks the current path triggers at once

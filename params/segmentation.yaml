@@ -1,12 +1,15 @@
 # segmentation_node parameters (ROS parameter-file form). Pass with
 #   segmentation_node --ros-args --params-file params/segmentation.yaml
-# Empty strings mean "default": checkpoint "" = the shipped one, input_size "" = the checkpoint's.
+# Empty strings mean "default": checkpoint "" = the shipped one. A parameter left commented out takes its
+# default; it is not set to "" here because a later parameter file cannot give a parameter another type
+# (ROS keeps the first file's type and drops the later value), so `input_size: [240, 320]` in your own file
+# would be ignored.
 /**/segmentation_node:
   ros__parameters:
     checkpoint: ""                 # a GA-Nav checkpoint (.pt); "" = ganav_core/weights/ganav_r16_synthetic.pt
     backend: onnxruntime           # torch | onnxruntime (the ONNX graph is exported once and cached)
     device: cpu                    # cpu | cuda (torch fp16 on CUDA)
-    input_size: ""                 # network input [H, W]; "" = the checkpoint's (shipped: 480 x 640, the
+    # input_size: [240, 320]       # network input [H, W]; unset = the checkpoint's (shipped: 480 x 640, the
                                    # camera's own size); [240, 320] is ~4x faster at 83.5 held-out mIoU, not 88.6
     threads: 2                     # intra-op threads
     spin_wait: false               # onnxruntime's idle threads busy-wait (true only with cores to spare:

@@ -1,4 +1,5 @@
 """segmentation_node over real DDS (localhost only): replay, overload, robustness, bad parameters."""
+import re
 import time
 from pathlib import Path
 
@@ -224,7 +225,9 @@ def test_the_parameter_file_loads_and_matches_the_defaults():
 
     cfg = load_config(SegmentationNodeConfig, doc, where="segmentation_node")
     assert cfg.backend == "onnxruntime" and cfg.input_size is None  # the checkpoint's
-    assert set(doc) == set(SegmentationNodeConfig.__dataclass_fields__)
+    commented = set(re.findall(r"^    # (\w+):", path.read_text(), re.M))  # shown, left at their default
+    assert set(doc) | commented == set(SegmentationNodeConfig.__dataclass_fields__)
+    assert "input_size" in commented
 
 
 # The shipped checkpoint scores 75.3 on the sample bag (trail, JPEG frames) at its 480 x 640 input, 74.5
