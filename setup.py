@@ -66,6 +66,7 @@ setup(
             "costmap_node = ganav_ros.costmap_node:main",
             "planner_node = ganav_ros.planner_node:main",
             "sim_node = ganav_ros.sim_node:main",
+            "ganav_stack = ganav_ros.composed:main",
         ],
     },
     zip_safe=False,

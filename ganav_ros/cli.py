@@ -81,7 +81,7 @@ def _launch(args) -> int:
     from .launcher import launch
 
     return launch(args.robot, args.sim, args.seed, args.params, namespace=args.namespace,
-                  use_sim_time=args.use_sim_time, dry_run=args.dry_run)
+                  use_sim_time=args.use_sim_time, dry_run=args.dry_run, composed=args.composed)
 
 
 def _demo(args) -> int:
@@ -173,9 +173,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_record)
     from ganav_core.sim.world import SCENARIOS
 
-    p = sub.add_parser("launch", help="start the stack, one process per node (Ctrl-C stops it)",
+    p = sub.add_parser("launch", help="start the stack, one process per node or --composed (Ctrl-C stops it)",
                        description="The same nodes, parameter files and parameters as "
-                                   "`ros2 launch ganav_ros ganav.launch.py`, one process per node.")
+                                   "`ros2 launch ganav_ros ganav.launch.py`, one process per node, or the "
+                                   "segmentation, costmap and planner nodes in one process (--composed).")
     p.add_argument("--robot", default="jackal", help="robot profile: jackal, husky (params/robots/) or a robot file")
     p.add_argument("--namespace", default="", help="namespace for every node, e.g. robot1 (default: none)")
     p.add_argument("--sim", metavar="SCENARIO", choices=SCENARIOS,
@@ -187,6 +188,9 @@ def build_parser() -> argparse.ArgumentParser:
     sim_time.add_argument("--no-sim-time", dest="use_sim_time", action="store_false", help="wall-clock time")
     p.add_argument("--params", nargs="+", default=[], metavar="FILE",
                    help="extra ROS parameter files for every node, applied in order after the shipped ones")
+    p.add_argument("--composed", action="store_true",
+                   help="segmentation, costmap and planner nodes in one process (ganav_stack): masks and "
+                        "costmaps pass inside it, not through DDS (lower latency)")
     p.add_argument("--dry-run", action="store_true",
                    help="print the DDS settings and each node's command; start nothing")
     p.set_defaults(func=_launch)

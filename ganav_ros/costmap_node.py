@@ -58,8 +58,9 @@ FRAME_TOPICS = {"cloud": "scan", "mask": "mask", "camera_info": "camera_info"}
 
 
 class CostmapNode(Node):
-    def __init__(self) -> None:
-        super().__init__("costmap_node", **NODE_OPTIONS)
+    def __init__(self, parameter_overrides=None) -> None:
+        """`parameter_overrides` (rclpy Parameters) win over files and `-p`: how ganav_stack gives each node its own."""
+        super().__init__("costmap_node", parameter_overrides=parameter_overrides, **NODE_OPTIONS)
         params = configure(self, CostmapNodeConfig, "costmap_node")
         self.cfg = cfg = params.config
         robot = load_robot(cfg.costmap.robot)

@@ -75,6 +75,7 @@ class StackBenchConfig:
     # The node's counters are read at this rate (its default is 1 Hz) so a phase ends promptly.
     diagnostics_rate_hz: float = 5.0
     segmentation: dict = field(default_factory=dict)  # segmentation_node parameters
+    composed: bool = False  # the three nodes in one process (ganav_ros.composed), not one process each
 
     def check(self) -> None:
         if not self.rates_hz or min(self.rates_hz) <= 0:
@@ -95,10 +96,10 @@ class StackBenchConfig:
         return self.ready_timeout_s + self.warmup_s + phases + 60.0
 
 
-def _check_node_profiles(dds_lines: dict[str, str], expected: str) -> None:
-    """Every node's start-up DDS line names the profile this run is about."""
+def _check_node_profiles(dds_lines: dict[str, str], expected: str, processes: tuple[str, ...]) -> None:
+    """Every node process's start-up DDS line names the profile this run is about."""
     want = f"profile {expected}" if expected else "profile none"
-    for name in ("segmentation_node", "costmap_node", "planner_node"):
+    for name in processes:
         line = dds_lines.get(name)
         if line is None:
             raise GanavError(f"latency bench: {name} did not log its DDS settings")
@@ -109,6 +110,7 @@ def _check_node_profiles(dds_lines: dict[str, str], expected: str) -> None:
 def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
     """One stack and one camera in this process's DDS environment (profile or not), rates interleaved."""
     from .launcher import Stack, stack_spec
+    from .stack import compose
 
     cfg.check()
     camera = CAMERAS[camera_name]
@@ -124,7 +126,11 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
 
     profile_file = os.environ.get(PROFILE_VARIABLE, "")
     load = list(os.getloadavg())
-    stack = Stack(stack_spec(cfg.robot, None, overrides=overrides), echo=echo, env=dict(os.environ))
+    specs = stack_spec(cfg.robot, None, overrides=overrides)
+    folder = tempfile.TemporaryDirectory()
+    if cfg.composed:
+        specs = compose(specs, folder.name)
+    stack = Stack(specs, echo=echo, env=dict(os.environ))
     probe = Probe(templates, camera)
     stack.start()
     dead: list[str] = []
@@ -161,7 +167,7 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
                                  f"(planner state {probe.planner_state or 'unknown'})")
             probe.listen_to_commands()
             probe.drive(rates[0], 0.5)
-        _check_node_profiles(dds_lines, profile_file)
+        _check_node_profiles(dds_lines, profile_file, tuple(spec.name for spec in specs))
         probe.drive(rates[0], cfg.warmup_s)
 
         def pause() -> dict[str, int]:
@@ -188,6 +194,7 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
         watching.set()
         watcher.join()
         stack.stop()
+        folder.cleanup()
     results = []
     last_nodes = {}
     for rate, first, last, before, after, nodes in phases:
@@ -206,7 +213,8 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
             "profile": "with" if profile_file else "without", "profiles_file": profile_file,
             "publication_mode": os.environ.get("RMW_FASTRTPS_PUBLICATION_MODE", ""),
             "command_type": probe.command_type, "rates_hz": rates, "phase_s": cfg.phase_s, "rounds": cfg.rounds,
-            "domain": os.environ.get("ROS_DOMAIN_ID"), "node_params": seg_params, "phases": results,
+            "domain": os.environ.get("ROS_DOMAIN_ID"), "node_params": seg_params, "composed": cfg.composed,
+            "phases": results,
             "by_rate": by_rate, "segmentation_node": final, "costmap_node": costmap_values,
             "planner_node": planner_values, "planner_state": probe.planner_state,
             "load_average": load}
@@ -307,7 +315,7 @@ def _config(args) -> StackBenchConfig:
     params = {"checkpoint": args.checkpoint, "backend": args.backend, "device": args.device,
               "threads": args.threads, "input_size": list(FAST_INPUT_SIZE)}
     return StackBenchConfig(robot=args.robot, rates_hz=tuple(args.rates), phase_s=args.phase, rounds=args.rounds,
-                            warmup_s=args.warmup, segmentation=params)
+                            warmup_s=args.warmup, segmentation=params, composed=args.composed)
 
 
 def _one(camera_name: str, config_json: str, json_path: str | None) -> int:
@@ -339,6 +347,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--backend", default="onnxruntime", choices=["onnxruntime", "torch"])
     p.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--composed", action="store_true",
+                   help="the three nodes in one process (ganav-ros launch --composed), not one process each")
     p.add_argument("--cameras", nargs="+", choices=list(CAMERAS), default=list(CAMERAS),
                    help="camera configurations, one stack run each per profile (default: all)")
     p.add_argument("--profiles", nargs="+", choices=PROFILES, default=list(PROFILES),

@@ -1,4 +1,5 @@
-"""`ganav-ros launch`: the stack as one process per node, described by `ganav_ros.stack`.
+"""`ganav-ros launch`: the stack as one process per node (or the core nodes composed in one), described
+by `ganav_ros.stack`.
 
 The same nodes, parameter files and parameters as `ros2 launch ganav_ros ganav.launch.py`. DDS is
 the user's (`ganav_ros.dds.user_environment`: nothing they set is changed; LOCALHOST only where
@@ -8,17 +9,19 @@ Ctrl-C or as soon as one dies (its last lines shown).
 """
 from __future__ import annotations
 
+import json
 import os
 import selectors
 import signal
 import subprocess
+import tempfile
 import time
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
 from .dds import DdsSettings, pin_to_localhost, user_environment
-from .stack import NodeDescription, stack_nodes
+from .stack import ComposedDescription, NodeDescription, compose, stack_nodes
 from .tool_node import interrupt_on
 
 
@@ -34,7 +37,7 @@ def stack_spec(robot: str = "jackal", sim: str | None = None, seed: int = 1,
 class Stack:
     """Start, watch and stop node processes."""
 
-    def __init__(self, specs: list[NodeDescription], echo=print, domain_id: int | None = None,
+    def __init__(self, specs: list[NodeDescription | ComposedDescription], echo=print, domain_id: int | None = None,
                  env: Mapping[str, str] | None = None, dds: DdsSettings | None = None) -> None:
         """`env`: the nodes' environment, as prepared by the caller (`launch`: the user's DDS), and
         `dds` its settings, shown once on start. Without `env` (the demo, the benchmarks, which show
@@ -121,16 +124,27 @@ class Stack:
 
 
 def launch(robot: str = "jackal", sim: str | None = None, seed: int = 1, params_files: Iterable[str] = (),
-           echo=print, namespace: str = "", use_sim_time: bool | None = None, dry_run: bool = False) -> int:
+           echo=print, namespace: str = "", use_sim_time: bool | None = None, dry_run: bool = False,
+           composed: bool = False) -> int:
     """`ganav-ros launch`: start the stack and watch it until Ctrl-C or a node dies.
+    `composed`: the core nodes in one process (`ganav_ros.composed`).
     `dry_run`: print the DDS settings and each node's command, start nothing."""
+    with tempfile.TemporaryDirectory(prefix="ganav_launch_") as folder:  # the composed stack's node parameters
+        return _launch(robot, sim, seed, params_files, echo, namespace, use_sim_time, dry_run, composed, folder)
+
+
+def _launch(robot, sim, seed, params_files, echo, namespace, use_sim_time, dry_run, composed, folder) -> int:
     specs = stack_nodes(robot=robot, namespace=namespace, sim=sim or "", seed=seed, use_sim_time=use_sim_time,
                         params_files=params_files)
+    if composed:
+        specs = compose(specs, folder)
     add, settings = user_environment(os.environ, default_profile=True)
     if dry_run:
         echo(f"[launch] {settings.describe()}")
         for spec in specs:
             echo(spec.command_line())
+            if isinstance(spec, ComposedDescription):  # the file goes when this command ends: show what it holds
+                echo(f"[launch] {spec.node_params_file.name}: {json.dumps(spec.node_params())}")
         return 0
     stack = Stack(specs, echo, env={**os.environ, **add}, dds=settings)
     # SIGTERM (systemd, docker stop) stops the nodes like Ctrl-C: they run in sessions of their own,

@@ -70,8 +70,9 @@ def endpoint_node_name(info) -> str:
 
 
 class PlannerNode(Node):
-    def __init__(self) -> None:
-        super().__init__("planner_node", **NODE_OPTIONS)
+    def __init__(self, parameter_overrides=None) -> None:
+        """`parameter_overrides` (rclpy Parameters) win over files and `-p`: how ganav_stack gives each node its own."""
+        super().__init__("planner_node", parameter_overrides=parameter_overrides, **NODE_OPTIONS)
         params = configure(self, PlannerNodeConfig, "planner_node")
         self.cfg = cfg = params.config
         overrides = {name: self.get_parameter(name).value for name in params.explicit

@@ -30,8 +30,9 @@ __all__ = ["SegmentationNode", "SegmentationNodeConfig", "main"]
 
 
 class SegmentationNode(Node):
-    def __init__(self) -> None:
-        super().__init__("segmentation_node", **NODE_OPTIONS)
+    def __init__(self, parameter_overrides=None) -> None:
+        """`parameter_overrides` (rclpy Parameters) win over files and `-p`: how ganav_stack gives each node its own."""
+        super().__init__("segmentation_node", parameter_overrides=parameter_overrides, **NODE_OPTIONS)
         self.cfg = cfg = configure(self, SegmentationNodeConfig, "segmentation_node").config
         if cfg.precision == "int8":
             self.get_logger().info("precision int8: using the cached int8 graph, or building it (once, about half "

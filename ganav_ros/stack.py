@@ -28,6 +28,7 @@ from ganav_core.sim.world import SCENARIOS
 PACKAGE = "ganav_ros"
 CORE_NODES = ("segmentation_node", "costmap_node", "planner_node")
 SIM_NODE = "sim_node"
+COMPOSED_NAME = "ganav_stack"  # the core nodes in one process (ganav_ros.composed)
 ALL_NODES = (*CORE_NODES, SIM_NODE)
 # The parameter file each node ships in params/ (sim_node has none: its defaults suit the demo).
 NODE_PARAMS_FILES: dict[str, str | None] = {"segmentation_node": "segmentation.yaml",
@@ -46,6 +47,8 @@ LAUNCH_ARGUMENTS = (
     ("use_sim_time", "", "true/false; '' = true exactly when sim is set"),
     ("params_file", "", "extra ROS parameter files for every node, comma-separated, applied in order "
                         "after the shipped ones"),
+    ("composed", "false", "true: segmentation, costmap and planner nodes in one process (ganav_stack), "
+                          "masks and costmaps passed inside it"),
 )
 
 _NAME_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
@@ -86,6 +89,80 @@ class NodeDescription:
 
     def command_line(self) -> str:
         return shlex.join(self.command())
+
+
+@dataclass(frozen=True)
+class ComposedDescription:
+    """The core nodes as one process (`ganav_ros.composed`): every node's parameter files in order,
+    and each node's own parameters in `node_params_file` ({node: {parameter: value}}, written by
+    `compose`), which the process hands to that node alone: a `-p` would reach all three, and a
+    value in a later parameter file does not replace an earlier one of another type."""
+
+    nodes: tuple[NodeDescription, ...]
+    node_params_file: Path
+    name: str = COMPOSED_NAME
+    module: str = f"{PACKAGE}.composed"
+
+    @property
+    def executable(self) -> str:
+        return self.name
+
+    @property
+    def namespace(self) -> str:
+        return self.nodes[0].namespace
+
+    @property
+    def params_files(self) -> tuple[Path, ...]:
+        """Each node's own (shipped) file, then the files every node gets, in their order: as for
+        separate processes, a user's file comes after every shipped one and wins over it."""
+        shared = [p for p in self.nodes[0].params_files if all(p in node.params_files for node in self.nodes)]
+        own = [p for node in self.nodes for p in node.params_files if p not in shared]
+        return tuple(dict.fromkeys([*own, *shared]))
+
+    def node_params(self) -> dict[str, dict[str, Any]]:
+        return {node.name: {k: "" if v is None else v for k, v in node.params.items()} for node in self.nodes}
+
+    def ros_arguments(self) -> list[str]:
+        args = ["--ros-args"]
+        if self.namespace:
+            args += ["-r", f"__ns:={self.namespace}"]
+        for path in self.params_files:
+            args += ["--params-file", str(path)]
+        return args
+
+    def command(self, python: str | None = None) -> list[str]:
+        return [python or sys.executable, "-u", "-m", self.module, "--node-params", str(self.node_params_file),
+                *self.ros_arguments()]
+
+    def command_line(self) -> str:
+        return shlex.join(self.command())
+
+
+def compose(nodes: Iterable[NodeDescription], folder: str | Path) -> list[NodeDescription | ComposedDescription]:
+    """The core nodes of `nodes` as one ComposedDescription (its node parameters written into
+    `folder`), followed by the others (sim_node) unchanged."""
+    nodes = list(nodes)
+    core = tuple(node for node in nodes if node.name in CORE_NODES)
+    if len(core) != len(CORE_NODES):
+        raise GanavError(f"composing needs the nodes {', '.join(CORE_NODES)}")
+    composed = ComposedDescription(core, Path(folder) / f"{COMPOSED_NAME}_node_params.yaml")
+    composed.node_params_file.write_text(yaml.safe_dump(composed.node_params(), sort_keys=False))
+    return [composed, *(node for node in nodes if node.name not in CORE_NODES)]
+
+
+def read_node_params(path: str | Path) -> dict[str, dict[str, Any]]:
+    """`compose`'s node parameter file back: {node: {parameter: value}}; GanavError naming what is wrong."""
+    try:
+        doc = yaml.safe_load(Path(path).read_text())
+    except (OSError, yaml.YAMLError) as exc:
+        raise GanavError(f"node parameter file {path}: {exc}") from None
+    doc = doc or {}
+    if not isinstance(doc, dict) or not all(isinstance(v, dict) for v in doc.values()):
+        raise GanavError(f"node parameter file {path}: expected {{node: {{parameter: value}}}}")
+    unknown = sorted(set(doc) - set(CORE_NODES))
+    if unknown:
+        raise GanavError(f"node parameter file {path}: unknown node {unknown[0]!r}; nodes: {', '.join(CORE_NODES)}")
+    return doc
 
 
 def ros_literal(value: Any) -> str:
@@ -220,3 +297,13 @@ def nodes_from_launch_arguments(values: Mapping[str, str], params_dir: str | Pat
     return stack_nodes(robot=given["robot"], namespace=given["namespace"], sim=given["sim"], seed=given["seed"],
                        use_sim_time=parse_switch(given["use_sim_time"], "use_sim_time"),
                        params_files=split_params_files(given["params_file"]), params_dir=params_dir)
+
+
+def launch_processes(values: Mapping[str, str], folder: str | Path, params_dir: str | Path | None = None,
+                     ) -> list[NodeDescription | ComposedDescription]:
+    """What the launch file starts: `nodes_from_launch_arguments`, the core nodes composed into one
+    process where `composed` is true (its node parameter file written into `folder`)."""
+    nodes = nodes_from_launch_arguments(values, params_dir=params_dir)
+    if parse_switch(values.get("composed", "false"), "composed"):
+        return compose(nodes, folder)
+    return list(nodes)

@@ -229,6 +229,36 @@ def test_launch_file_arguments_reach_each_node_under_its_own_parameter_name(tmp_
     }
 
 
+def test_composed_true_starts_one_ganav_stack_as_ganav_ros_launch_composed_does(tmp_path, monkeypatch, capsys):
+    share = install_share(monkeypatch, tmp_path / "install")
+    scripts = console_scripts(monkeypatch)
+    assert scripts["ganav_stack"] == "ganav_ros.composed"
+    launched = run_launch_file(monkeypatch, share, {"robot": "husky", "namespace": "robot1", "sim": "trail",
+                                                    "composed": "true"})
+    assert [n["executable"] for n in launched] == ["ganav_stack", "sim_node"]
+    stack = launched[0]
+    assert "name" not in stack  # a name would rename all three nodes in the process
+    assert stack["namespace"] == "/robot1" and stack["arguments"][0] == "--node-params"
+    node_params = yaml.safe_load(Path(stack["arguments"][1]).read_text())
+    params = share / "params"
+    assert stack["parameters"] == [str(params / f) for f in ("segmentation.yaml", "costmap.yaml", "planner.yaml")]
+    assert node_params == {"segmentation_node": {"use_sim_time": True},
+                           "costmap_node": {"costmap.robot": "husky", "use_sim_time": True},
+                           "planner_node": {"robot": "husky", "use_sim_time": True}}
+    from ganav_ros.cli import main
+
+    monkeypatch.setenv("GANAV_PARAMS", str(params))
+    capsys.readouterr()
+    assert main(["launch", "--robot", "husky", "--namespace", "robot1", "--sim", "trail", "--composed",
+                 "--dry-run"]) == 0
+    out = capsys.readouterr().out.splitlines()
+    words = shlex.split(next(line for line in out if "ganav_ros.composed" in line))
+    assert words[words.index("--ros-args"):] == ["--ros-args", "-r", "__ns:=/robot1",
+                                                 *(x for f in stack["parameters"] for x in ("--params-file", f))]
+    shown = next(line for line in out if line.startswith("[launch] ganav_stack_node_params.yaml: "))
+    assert yaml.safe_load(shown.split(": ", 1)[1]) == node_params
+
+
 def test_launch_file_stops_with_one_line_on_a_bad_argument(tmp_path, monkeypatch):
     from ganav_core.errors import GanavError
 
