@@ -175,6 +175,34 @@ def stack_before_after_part(checkpoint: str, quick: bool, parts_dir: Path, basel
             "rounds": int(cmd[cmd.index("--rounds") + 1]), "runs": runs}
 
 
+def stack_composed_part(checkpoint: str, quick: bool, parts_dir: Path) -> dict:
+    """JPEG frames at 10 and 30 Hz through the nodes as three processes and composed in one
+    (`ganav-ros launch --composed`), alternating run by run: camera to /cmd_vel and the node's inference."""
+    cmd = [sys.executable, "-m", "ganav_ros.latency_bench", "--checkpoint", checkpoint, "--cameras", "jpeg",
+           "--profiles", "with", "--rates", "10", "30", "--bag", ""]
+    cmd += ["--phase", "1.5", "--rounds", "1", "--warmup", "0.5"] if quick else ["--phase", "10", "--rounds", "2"]
+    runs = []
+    for i in range(1 if quick else 2):
+        for mode in ("separate", "composed"):
+            path = parts_dir / f"stack_{mode}_{i}.json"
+            try:
+                done = subprocess.run([*cmd, "--json", str(path), *(["--composed"] if mode == "composed" else [])],
+                                      capture_output=True, text=True, timeout=600)
+            except subprocess.TimeoutExpired as exc:
+                raise GanavError(f"stack composed: the {mode} run did not finish within 600 s") from exc
+            if done.returncode != 0 or not path.is_file():
+                lines = (done.stderr or done.stdout).strip().splitlines()
+                raise GanavError(f"stack composed ({mode}): "
+                                 f"{lines[-1][:300] if lines else 'exited with ' + str(done.returncode)}")
+            stack = json.loads(path.read_text())["stacks"][0]
+            for rate, figures in stack["by_rate"].items():
+                runs.append({"mode": mode, "rate_hz": float(rate), "camera_to_cmd_vel": figures["camera_to_cmd_vel"],
+                             "budget": figures.get("budget"), "unanswered_pct": figures.get("unanswered_pct"),
+                             "lost_pct": figures.get("lost_pct")})
+    return {"phase_s": float(cmd[cmd.index("--phase") + 1]), "rounds": int(cmd[cmd.index("--rounds") + 1]),
+            "runs": runs}
+
+
 def bounded_part(checkpoint: str, quick: bool, parts_dir: Path) -> dict:
     """JPEG frames at 30 Hz, 3x what the segmenter keeps up with, for one long phase: does latency grow?"""
     path = parts_dir / "stack_bounded.json"
@@ -248,6 +276,7 @@ def run(args) -> int:
     if "stack" not in skip:
         _part("stack", results, timings, stack_part, args.checkpoint, quick, parts_dir)
         _part("stack_bounded", results, timings, bounded_part, args.checkpoint, quick, parts_dir)
+        _part("stack_composed", results, timings, stack_composed_part, args.checkpoint, quick, parts_dir)
         if args.baseline:
             _part("stack_before_after", results, timings, stack_before_after_part, args.checkpoint, quick,
                   parts_dir, args.baseline)

@@ -203,7 +203,30 @@ def _stack_section(results: dict, key: str = "stack", title: str = "Stack latenc
     rows = [[camera, f"{float(rate):g} Hz", *_stack_cells(with_), *_stack_cells(without)]
             for camera, rate, with_, without in _stack_rows(stacks)]
     return (lines + _table(header, rows) + [""] + _budget_lines(stacks) + _bounded_lines(results.get("stack_bounded"))
+            + _composed_stack_lines(results.get("stack_composed"))
             + _before_after_stack_lines(results.get("stack_before_after")))
+
+
+def _composed_stack_lines(part: dict | None) -> list[str]:
+    """Three processes against one (ganav_stack), alternating: one row per run and rate."""
+    if part is None:
+        return []
+    problem = _failed(part)
+    if problem:
+        return [f"Composed stack: {problem}", ""]
+    rows = []
+    for run in part["runs"]:
+        budget = run.get("budget") or {}
+        latency = run["camera_to_cmd_vel"]
+        stages = budget.get("stages_ms") or {}
+        rows.append([run["mode"], f"{run['rate_hz']:g} Hz", _f(latency["median_ms"], 0), _f(latency["p95_ms"], 0),
+                     _f(budget.get("inference_ms"), 0), _f(stages.get("mask and costmap transport"), 0),
+                     _f(budget.get("ratio_to_inference"), 2), _f(run.get("unanswered_pct")), _f(run.get("lost_pct"))])
+    return ([f"One process or three: JPEG at 10 and 30 Hz with the profile, {part['rounds']} rounds of "
+             f"{part['phase_s']:g} s per rate, the three nodes as processes of their own (`separate`) and composed "
+             "in one (`composed`, `ganav-ros launch --composed`), alternating run by run:", ""]
+            + _table(["nodes", "rate", "camera to /cmd_vel median ms", "p95 ms", "inference median ms",
+                      "mask and costmap transport ms", "x inference", "unanswered %", "lost %"], rows) + [""])
 
 
 def _before_after_stack_lines(part: dict | None) -> list[str]:
