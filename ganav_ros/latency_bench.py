@@ -107,6 +107,18 @@ def _check_node_profiles(dds_lines: dict[str, str], expected: str, processes: tu
             raise GanavError(f"latency bench: {name} did not start with {want!r}: {line}")
 
 
+def proportional_set_size_mib(pid: int) -> float | None:
+    """A process's memory with shared pages split among the processes that share them (Linux PSS), so
+    the figures of several processes add up; None where /proc cannot tell."""
+    try:
+        for line in Path(f"/proc/{pid}/smaps_rollup").read_text().splitlines():
+            if line.startswith("Pss:"):
+                return int(line.split()[1]) / 1024.0
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
+
+
 def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
     """One stack and one camera in this process's DDS environment (profile or not), rates interleaved."""
     from .launcher import Stack, stack_spec
@@ -189,6 +201,7 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
                 check()
         probe.drive(rates[0], 1.5, camera=False)  # the last frames' way to /cmd_vel
         final = probe.latest_segmentation()
+        memory = {name: proportional_set_size_mib(proc.pid) for name, proc in stack.procs.items()}
     finally:
         probe.close()
         watching.set()
@@ -216,7 +229,7 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
             "domain": os.environ.get("ROS_DOMAIN_ID"), "node_params": seg_params, "composed": cfg.composed,
             "phases": results,
             "by_rate": by_rate, "segmentation_node": final, "costmap_node": costmap_values,
-            "planner_node": planner_values, "planner_state": probe.planner_state,
+            "planner_node": planner_values, "planner_state": probe.planner_state, "memory_pss_mib": memory,
             "load_average": load}
 
 

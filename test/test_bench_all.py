@@ -141,6 +141,7 @@ def test_quick_report_has_every_part_measured(tmp_path, tiny_checkpoint, capsys)
     assert [(r["mode"], r["rate_hz"]) for r in composed] == [("separate", 10.0), ("separate", 30.0),
                                                               ("composed", 10.0), ("composed", 30.0)]
     assert all(0 < r["camera_to_cmd_vel"]["median_ms"] < 5000 for r in composed)
+    assert all(r["memory_pss_mib"] > 50 for r in composed)  # the node processes' PSS, summed per run
     assert "One process or three" in text and "| composed | 10 Hz |" in text
     replay = results["stack"]["replay"]
     assert replay["messages"] > 0 and replay["recorded"] >= 0.9 * replay["messages"] and replay["x_real_time"] > 0

@@ -195,10 +195,12 @@ def stack_composed_part(checkpoint: str, quick: bool, parts_dir: Path) -> dict:
                 raise GanavError(f"stack composed ({mode}): "
                                  f"{lines[-1][:300] if lines else 'exited with ' + str(done.returncode)}")
             stack = json.loads(path.read_text())["stacks"][0]
+            memory = list((stack.get("memory_pss_mib") or {}).values())
             for rate, figures in stack["by_rate"].items():
                 runs.append({"mode": mode, "rate_hz": float(rate), "camera_to_cmd_vel": figures["camera_to_cmd_vel"],
                              "budget": figures.get("budget"), "unanswered_pct": figures.get("unanswered_pct"),
-                             "lost_pct": figures.get("lost_pct")})
+                             "lost_pct": figures.get("lost_pct"),
+                             "memory_pss_mib": sum(memory) if memory and None not in memory else None})
     return {"phase_s": float(cmd[cmd.index("--phase") + 1]), "rounds": int(cmd[cmd.index("--rounds") + 1]),
             "runs": runs}
 

@@ -221,12 +221,16 @@ def _composed_stack_lines(part: dict | None) -> list[str]:
         stages = budget.get("stages_ms") or {}
         rows.append([run["mode"], f"{run['rate_hz']:g} Hz", _f(latency["median_ms"], 0), _f(latency["p95_ms"], 0),
                      _f(budget.get("inference_ms"), 0), _f(stages.get("mask and costmap transport"), 0),
-                     _f(budget.get("ratio_to_inference"), 2), _f(run.get("unanswered_pct")), _f(run.get("lost_pct"))])
+                     _f(budget.get("ratio_to_inference"), 2), _f(run.get("unanswered_pct")), _f(run.get("lost_pct")),
+                     _f(run.get("memory_pss_mib"), 0)])
     return ([f"One process or three: JPEG at 10 and 30 Hz with the profile, {part['rounds']} rounds of "
              f"{part['phase_s']:g} s per rate, the three nodes as processes of their own (`separate`) and composed "
-             "in one (`composed`, `ganav-ros launch --composed`), alternating run by run:", ""]
+             "in one (`composed`, `ganav-ros launch --composed`), alternating run by run; memory: the node "
+             "processes' proportional set size (shared pages split among the processes sharing them) at the "
+             "end of the run:", ""]
             + _table(["nodes", "rate", "camera to /cmd_vel median ms", "p95 ms", "inference median ms",
-                      "mask and costmap transport ms", "x inference", "unanswered %", "lost %"], rows) + [""])
+                      "mask and costmap transport ms", "x inference", "unanswered %", "lost %", "memory MiB"], rows)
+            + [""])
 
 
 def _before_after_stack_lines(part: dict | None) -> list[str]:
