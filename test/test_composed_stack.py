@@ -108,3 +108,44 @@ def test_the_composed_stack_drives_with_each_node_on_its_own_parameters():
     assert f"at {height}x{width}" in by_node["segmentation_node"]  # its own input_size, not the file's default
     assert "husky" in by_node["costmap_node"] and "husky" in by_node["planner_node"]
     assert not [line for line in lines if "unknown parameter" in line], "\n".join(lines)
+
+
+CRASHING = '''
+import sys
+from rclpy.node import Node
+import ganav_ros.composed as composed
+
+
+class Quiet(Node):
+    def __init__(self, parameter_overrides=None):
+        super().__init__("quiet", parameter_overrides=parameter_overrides)
+
+
+class Crashing(Node):
+    def __init__(self, parameter_overrides=None):
+        super().__init__("crashing", parameter_overrides=parameter_overrides)
+        self.create_timer(0.2, self.fail)
+
+    def fail(self):
+        raise RuntimeError("raised in a callback")
+
+
+nodes = {"quiet": Quiet, "crashing": Crashing}
+composed._node_classes = lambda: tuple((name, nodes[name]) for name in sys.argv[1:3])
+sys.exit(composed.main(["ganav_stack"]))
+'''
+
+
+@pytest.mark.parametrize("order", [("quiet", "crashing"), ("crashing", "quiet")])
+def test_a_callback_that_raises_stops_every_node_with_status_1(order):
+    """As one process per node would die: the traceback, one line naming the node, status 1 (the
+    first node spins in the main thread, the others in threads of their own; either may fail)."""
+    pytest.importorskip("rclpy")
+    from ros_helpers import ros_env, unique_domain
+
+    done = subprocess.run([sys.executable, "-c", CRASHING, *order], env=ros_env(unique_domain()),
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 1, done.stdout + done.stderr
+    assert "RuntimeError: raised in a callback" in done.stderr
+    last = done.stderr.strip().splitlines()[-1]
+    assert last == "ganav_stack: error: crashing failed (traceback above); the stack stopped"

@@ -467,7 +467,9 @@ def test_the_shipped_parameter_file_is_keyed_for_any_namespace_and_matches_the_d
     values = dict(ros_parameters(document, "planner_node"))
     defaults = flatten(PlannerNodeConfig)
     assert set(values) <= set(defaults), set(values) - set(defaults)
-    assert values["stamped_cmd_vel"] == "" and values["base_frame"] == ""  # "" = the robot profile's
+    assert values["base_frame"] == ""  # "" = the robot profile's
+    # unset, not "": a later file's true/false must not meet a string it cannot replace
+    assert "stamped_cmd_vel" not in values and "# stamped_cmd_vel:" in PLANNER_YAML.read_text()
     for name, default in defaults.items():  # as the node reads them: "" is None where None is allowed
         if default is None and values.get(name) == "":
             values[name] = None
