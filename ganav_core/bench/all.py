@@ -141,6 +141,19 @@ def stack_part(checkpoint: str, quick: bool, parts_dir: Path, device: str = "cpu
     return {**json.loads(path.read_text()), "printed": done.stdout}
 
 
+def _one_stack_run(cmd: list[str], path: Path, what: str, cwd: Path | None = None,
+                   env: dict[str, str] | None = None) -> dict:
+    """One `latency_bench` run writing `path`; its first stack's figures (GanavError naming `what`)."""
+    try:
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=cwd, env=env)
+    except subprocess.TimeoutExpired as exc:
+        raise GanavError(f"{what}: did not finish within 600 s") from exc
+    if done.returncode != 0 or not path.is_file():
+        lines = (done.stderr or done.stdout).strip().splitlines()
+        raise GanavError(f"{what}: {lines[-1][:300] if lines else 'exited with ' + str(done.returncode)}")
+    return json.loads(path.read_text())["stacks"][0]
+
+
 def stack_before_after_part(checkpoint: str, quick: bool, parts_dir: Path, baseline: str) -> dict:
     """JPEG frames at 10 Hz through the baseline checkout's stack and this one's, alternating (each run
     its own processes, started from its checkout): camera to /cmd_vel and the node's inference."""
@@ -156,16 +169,8 @@ def stack_before_after_part(checkpoint: str, quick: bool, parts_dir: Path, basel
         for which, root in (("before", Path(baseline).resolve()), ("after", here)):
             path = (parts_dir / f"stack_{which}_{i}.json").resolve()  # the run's cwd is its checkout
             env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")]))}
-            try:
-                done = subprocess.run([*cmd, "--json", str(path)], capture_output=True, text=True, timeout=600,
-                                      cwd=root, env=env)
-            except subprocess.TimeoutExpired as exc:
-                raise GanavError(f"stack before/after: {which} did not finish within 600 s") from exc
-            if done.returncode != 0 or not path.is_file():
-                lines = (done.stderr or done.stdout).strip().splitlines()
-                raise GanavError(f"stack before/after ({which}, {root}): "
-                                 f"{lines[-1][:300] if lines else 'exited with ' + str(done.returncode)}")
-            stack = json.loads(path.read_text())["stacks"][0]
+            stack = _one_stack_run([*cmd, "--json", str(path)], path, f"stack before/after ({which}, {root})",
+                                   cwd=root, env=env)
             figures = next(iter(stack["by_rate"].values()))
             runs.append({"which": which, "checkout": str(root), "profiles_file": stack.get("profiles_file"),
                          "camera_to_cmd_vel": figures["camera_to_cmd_vel"],
@@ -185,16 +190,8 @@ def stack_composed_part(checkpoint: str, quick: bool, parts_dir: Path) -> dict:
     for i in range(1 if quick else 2):
         for mode in ("separate", "composed"):
             path = parts_dir / f"stack_{mode}_{i}.json"
-            try:
-                done = subprocess.run([*cmd, "--json", str(path), *(["--composed"] if mode == "composed" else [])],
-                                      capture_output=True, text=True, timeout=600)
-            except subprocess.TimeoutExpired as exc:
-                raise GanavError(f"stack composed: the {mode} run did not finish within 600 s") from exc
-            if done.returncode != 0 or not path.is_file():
-                lines = (done.stderr or done.stdout).strip().splitlines()
-                raise GanavError(f"stack composed ({mode}): "
-                                 f"{lines[-1][:300] if lines else 'exited with ' + str(done.returncode)}")
-            stack = json.loads(path.read_text())["stacks"][0]
+            stack = _one_stack_run([*cmd, "--json", str(path), *(["--composed"] if mode == "composed" else [])],
+                                   path, f"stack composed ({mode})")
             memory = list((stack.get("memory_pss_mib") or {}).values())
             for rate, figures in stack["by_rate"].items():
                 runs.append({"mode": mode, "rate_hz": float(rate), "camera_to_cmd_vel": figures["camera_to_cmd_vel"],
