@@ -1,15 +1,16 @@
 """ganav_stack: segmentation_node, costmap_node and planner_node composed in one process.
 
-The same three nodes, names, topics, parameters and diagnostics as one process per node, but one
-DDS participant: a mask or a costmap passes from node to node inside the process (Fast DDS's
-intra-process delivery), with no process waking up in between. Python has no ROS 2 components, so
-this is the Python stack's counterpart of a component container. Each node keeps an executor (and
-a thread) of its own, so its callbacks run one at a time exactly as in a process of its own, and
-a slow inference never holds the costmap or the planner back.
+The same three nodes, names, topics, parameters and diagnostics as one process per node, in one
+interpreter and one DDS participant: about 30 % less memory than three processes (docs/robot.md);
+masks and costmaps pass inside the process, though on a busy CPU a frame reaches /cmd_vel no
+sooner. Python nodes cannot be ROS 2 components, so this is their counterpart of a component
+container. Each node keeps an executor and a thread of its own, so its callbacks run one at a time
+as in a process of its own, and a slow inference holds neither the costmap nor the planner back.
 
 Parameters come as for separate processes: parameter files keyed by node name (the shipped
-params/*.yaml are), `-r __ns:=/robot1` for a namespace; `ganav-ros launch --composed` writes a
-node's own overrides into a file keyed by its name, since a bare `-p` would reach all three.
+params/*.yaml are), `-r __ns:=/robot1` for a namespace, and each node's own parameters in the file
+`--node-params FILE` names ({node: {parameter: value}}, written by `ganav_ros.stack.compose`),
+since a bare `-p` would reach all three.
 """
 from __future__ import annotations
 

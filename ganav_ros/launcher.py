@@ -129,15 +129,13 @@ def launch(robot: str = "jackal", sim: str | None = None, seed: int = 1, params_
     """`ganav-ros launch`: start the stack and watch it until Ctrl-C or a node dies.
     `composed`: the core nodes in one process (`ganav_ros.composed`).
     `dry_run`: print the DDS settings and each node's command, start nothing."""
-    with tempfile.TemporaryDirectory(prefix="ganav_launch_") as folder:  # the composed stack's node parameters
-        return _launch(robot, sim, seed, params_files, echo, namespace, use_sim_time, dry_run, composed, folder)
-
-
-def _launch(robot, sim, seed, params_files, echo, namespace, use_sim_time, dry_run, composed, folder) -> int:
     specs = stack_nodes(robot=robot, namespace=namespace, sim=sim or "", seed=seed, use_sim_time=use_sim_time,
                         params_files=params_files)
-    if composed:
-        specs = compose(specs, folder)
+    with tempfile.TemporaryDirectory(prefix="ganav_launch_") as folder:  # the composed stack's node parameters
+        return _run(compose(specs, folder) if composed else specs, echo, dry_run)
+
+
+def _run(specs: list[NodeDescription | ComposedDescription], echo, dry_run: bool) -> int:
     add, settings = user_environment(os.environ, default_profile=True)
     if dry_run:
         echo(f"[launch] {settings.describe()}")
