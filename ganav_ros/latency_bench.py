@@ -76,12 +76,16 @@ class StackBenchConfig:
     diagnostics_rate_hz: float = 5.0
     segmentation: dict = field(default_factory=dict)  # segmentation_node parameters
     composed: bool = False  # the three nodes in one process (ganav_ros.composed), not one process each
+    nodes_from: str = ""  # a checkout whose nodes (code and params/) to run; "" = this one's. The probe is this one's.
 
     def check(self) -> None:
         if not self.rates_hz or min(self.rates_hz) <= 0:
             raise GanavError("--rates must be positive")
         if self.phase_s <= 0 or self.rounds < 1 or self.warmup_s < 0:
             raise GanavError("--phase must be positive, --rounds at least 1, --warmup not negative")
+        if self.nodes_from and not (Path(self.nodes_from) / "ganav_ros" / "segmentation_node.py").is_file():
+            raise GanavError(f"--nodes-from {self.nodes_from}: no ganav_ros/segmentation_node.py there (give a "
+                             "checkout's root, e.g. `git worktree add /tmp/base HEAD`)")
 
     @property
     def stats_window(self) -> int:
@@ -121,8 +125,8 @@ def proportional_set_size_mib(pid: int) -> float | None:
 
 def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
     """One stack and one camera in this process's DDS environment (profile or not), rates interleaved."""
-    from .launcher import Stack, stack_spec
-    from .stack import compose
+    from .launcher import Stack
+    from .stack import compose, stack_nodes
 
     cfg.check()
     camera = CAMERAS[camera_name]
@@ -138,11 +142,18 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
 
     profile_file = os.environ.get(PROFILE_VARIABLE, "")
     load = list(os.getloadavg())
-    specs = stack_spec(cfg.robot, None, overrides=overrides)
+    env, cwd, node_params = dict(os.environ), None, None
+    if cfg.nodes_from:  # an earlier checkout's nodes, timed by this checkout's probe
+        root = Path(cfg.nodes_from).resolve()
+        node_params = root / "params"
+        env.update(PYTHONPATH=os.pathsep.join(filter(None, [str(root), env.get("PYTHONPATH")])),
+                   GANAV_PARAMS=str(node_params))
+        cwd = root  # `python -m` imports from its working directory first
+    specs = stack_nodes(cfg.robot, overrides=overrides, params_dir=node_params)
     folder = tempfile.TemporaryDirectory()
     if cfg.composed:
         specs = compose(specs, folder.name)
-    stack = Stack(specs, echo=echo, env=dict(os.environ))
+    stack = Stack(specs, echo=echo, env=env, cwd=cwd)
     probe = Probe(templates, camera)
     stack.start()
     dead: list[str] = []
@@ -227,6 +238,7 @@ def measure_stack(camera_name: str, cfg: StackBenchConfig) -> dict:
             "publication_mode": os.environ.get("RMW_FASTRTPS_PUBLICATION_MODE", ""),
             "command_type": probe.command_type, "rates_hz": rates, "phase_s": cfg.phase_s, "rounds": cfg.rounds,
             "domain": os.environ.get("ROS_DOMAIN_ID"), "node_params": seg_params, "composed": cfg.composed,
+            "nodes_from": cfg.nodes_from,
             "phases": results,
             "by_rate": by_rate, "segmentation_node": final, "costmap_node": costmap_values,
             "planner_node": planner_values, "planner_state": probe.planner_state, "memory_pss_mib": memory,
@@ -328,7 +340,8 @@ def _config(args) -> StackBenchConfig:
     params = {"checkpoint": args.checkpoint, "backend": args.backend, "device": args.device,
               "threads": args.threads, "input_size": list(FAST_INPUT_SIZE)}
     return StackBenchConfig(robot=args.robot, rates_hz=tuple(args.rates), phase_s=args.phase, rounds=args.rounds,
-                            warmup_s=args.warmup, segmentation=params, composed=args.composed)
+                            warmup_s=args.warmup, segmentation=params, composed=args.composed,
+                            nodes_from=args.nodes_from)
 
 
 def _one(camera_name: str, config_json: str, json_path: str | None) -> int:
@@ -360,6 +373,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--backend", default="onnxruntime", choices=["onnxruntime", "torch"])
     p.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
     p.add_argument("--threads", type=int, default=2)
+    p.add_argument("--nodes-from", default="", metavar="DIR",
+                   help="run the nodes of the checkout at DIR (its code and params/) under this checkout's probe")
     p.add_argument("--composed", action="store_true",
                    help="the three nodes in one process (ganav-ros launch --composed), not one process each")
     p.add_argument("--cameras", nargs="+", choices=list(CAMERAS), default=list(CAMERAS),

@@ -2,7 +2,8 @@
 
 It publishes pre-serialised camera frames (raw rgb8 or JPEG), CameraInfo, a LiDAR scan, odometry
 and the goal, each restamped with the wall clock as it goes out, and records when the group masks,
-costmaps and commands come back and what the nodes say on /diagnostics.
+costmaps and commands come back (when its DDS reader received them, `arrival_ns`) and what the
+nodes say on /diagnostics.
 """
 from __future__ import annotations
 
@@ -44,6 +45,17 @@ def restamp(template: bytes, stamp_ns: int) -> bytes:
     buf = bytearray(template)
     STAMP.pack_into(buf, 4, *divmod(stamp_ns, 1_000_000_000))
     return bytes(buf)
+
+
+def arrival_ns(info) -> int:
+    """When this process's DDS reader received a message: the RMW's `received_timestamp`, on the
+    system clock like the stamps the probe sends. Not the time the Python callback ran: on a busy
+    CPU the probe's executor reaches a command a median 15 ms after it arrived (a mask or a costmap
+    4 ms), with a long tail, and a benchmark of the stack must not count the probe's own delay.
+    The callback's clock where the RMW gives no timestamp or one off the system clock."""
+    now = time.time_ns()
+    received = info.get("received_timestamp", 0) if isinstance(info, dict) else 0
+    return int(received) if received and abs(now - int(received)) < 1_000_000_000 else now
 
 
 def stamp_of(data: bytes) -> int:
@@ -129,10 +141,10 @@ class Probe:
         self._lock = threading.Lock()
         self.segmentation: list[tuple[int, dict[str, str]]] = []  # (stamp ns, values) of its /diagnostics
         self.node_values: dict[str, dict[str, str]] = {}  # the costmap's and planner's latest /diagnostics
-        n.create_subscription(Image, "/ganav/groups", lambda d: self.groups.append((time.time_ns(), stamp_of(d))),
-                              sensor, raw=True)
+        n.create_subscription(Image, "/ganav/groups",
+                              lambda d, info: self.groups.append((arrival_ns(info), stamp_of(d))), sensor, raw=True)
         n.create_subscription(OccupancyGrid, "/ganav/costmap",
-                              lambda d: self.costmaps.append((time.time_ns(), stamp_of(d))), latched, raw=True)
+                              lambda d, info: self.costmaps.append((arrival_ns(info), stamp_of(d))), latched, raw=True)
         n.create_subscription(DiagnosticArray, "/diagnostics", self._on_diagnostics, 50)
         self.executor = MultiThreadedExecutor(num_threads=2, context=self.context)
         self.executor.add_node(n)
@@ -165,7 +177,7 @@ class Probe:
             raise GanavError(f"/cmd_vel is published as {types[0]}; the probe takes {' or '.join(COMMAND_TYPES)}")
         self.command_type = types[0]
         msg_type = TwistStamped if types[0].endswith("TwistStamped") else Twist
-        self.node.create_subscription(msg_type, "/cmd_vel", lambda d: self.commands.append(time.time_ns()),
+        self.node.create_subscription(msg_type, "/cmd_vel", lambda d, info: self.commands.append(arrival_ns(info)),
                                       self.reliable, raw=True)
         return True
 

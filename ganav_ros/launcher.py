@@ -38,7 +38,8 @@ class Stack:
     """Start, watch and stop node processes."""
 
     def __init__(self, specs: list[NodeDescription | ComposedDescription], echo=print, domain_id: int | None = None,
-                 env: Mapping[str, str] | None = None, dds: DdsSettings | None = None) -> None:
+                 env: Mapping[str, str] | None = None, dds: DdsSettings | None = None,
+                 cwd: str | Path | None = None) -> None:
         """`env`: the nodes' environment, as prepared by the caller (`launch`: the user's DDS), and
         `dds` its settings, shown once on start. Without `env` (the demo, the benchmarks, which show
         their own settings) DDS is pinned to this host in `domain_id` (else the domain already set,
@@ -51,6 +52,7 @@ class Stack:
             env = os.environ
         self.dds = dds
         self.env = {**env, "PYTHONUNBUFFERED": "1"}
+        self.cwd = cwd  # where the nodes run (`python -m` imports from it first); None: here
         self.procs: dict[str, subprocess.Popen] = {}
         self.tails: dict[str, list[str]] = {}
         self._selector = selectors.DefaultSelector()
@@ -59,8 +61,8 @@ class Stack:
         if self._announce is not None:
             self.echo(f"[launch] {self._announce.describe()}")
         for spec in self.specs:
-            proc = subprocess.Popen(spec.command(), env=self.env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
-                                    text=True, bufsize=1, start_new_session=True)
+            proc = subprocess.Popen(spec.command(), env=self.env, cwd=self.cwd, stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, text=True, bufsize=1, start_new_session=True)
             self.procs[spec.name] = proc
             self.tails[spec.name] = []
             self._selector.register(proc.stdout, selectors.EVENT_READ, spec.name)

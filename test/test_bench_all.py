@@ -156,19 +156,25 @@ def test_the_stack_before_and_after_runs_each_checkouts_own_nodes(tmp_path, tiny
     from ganav_core.bench.all_report import _before_after_stack_lines
     from ganav_core.errors import GanavError
 
-    with pytest.raises(GanavError, match=r"no ganav_ros/latency_bench\.py"):
+    with pytest.raises(GanavError, match=r"no ganav_ros/segmentation_node\.py"):
         stack_before_after_part(str(tiny_checkpoint), True, tmp_path, str(tmp_path))
     repo = Path(__file__).resolve().parents[1]
     base = tmp_path / "base"  # a copy of this checkout stands in for an earlier commit
     for folder in ("ganav_core", "ganav_ros", "params"):
         shutil.copytree(repo / folder, base / folder, ignore=shutil.ignore_patterns("*.pt", "*.onnx", "__pycache__"))
+    node = base / "ganav_ros" / "segmentation_node.py"  # the copy's node says where it runs from
+    text = node.read_text()
+    assert "snap = self.health.snapshot()" in text
+    marked = 'snap = {**self.health.snapshot(), "checkout": "base"}'
+    node.write_text(text.replace("snap = self.health.snapshot()", marked))
     (tmp_path / "parts").mkdir()
     monkeypatch.chdir(tmp_path)  # a relative report folder, as `--out out/bench_all` gives
     part = stack_before_after_part(str(tiny_checkpoint), True, Path("parts"), str(base))
     assert [r["which"] for r in part["runs"]] == ["before", "after"]
     before, after = part["runs"]
-    assert before["profiles_file"].startswith(str(base.resolve()))  # the baseline's own nodes and files
-    assert after["profiles_file"].startswith(str(repo))
+    assert before["nodes_from"] == str(base.resolve()) and after["nodes_from"] == ""
+    assert before["segmentation_node"].get("checkout") == "base"  # the baseline's own node code ran
+    assert "checkout" not in after["segmentation_node"]
     assert all(0 < r["camera_to_cmd_vel"]["median_ms"] < 5000 for r in part["runs"])
     text = "\n".join(_before_after_stack_lines(part))
     assert "| 1 | before |" in text and "| 2 | after |" in text

@@ -17,7 +17,6 @@ import contextlib
 import importlib
 import io
 import json
-import os
 import subprocess
 import sys
 import time
@@ -155,24 +154,23 @@ def _one_stack_run(cmd: list[str], path: Path, what: str, cwd: Path | None = Non
 
 
 def stack_before_after_part(checkpoint: str, quick: bool, parts_dir: Path, baseline: str) -> dict:
-    """JPEG frames at 10 Hz through the baseline checkout's stack and this one's, alternating (each run
-    its own processes, started from its checkout): camera to /cmd_vel and the node's inference."""
-    here = Path(__file__).resolve().parents[2]
-    if not (Path(baseline) / "ganav_ros" / "latency_bench.py").is_file():
-        raise GanavError(f"--baseline {baseline}: no ganav_ros/latency_bench.py there, so no stack to time "
+    """JPEG frames at 10 Hz through the baseline checkout's nodes and this one's, alternating (each run
+    its own processes, the nodes started from their checkout, timed by this checkout's probe):
+    camera to /cmd_vel and the node's inference."""
+    if not (Path(baseline) / "ganav_ros" / "segmentation_node.py").is_file():
+        raise GanavError(f"--baseline {baseline}: no ganav_ros/segmentation_node.py there, so no stack to time "
                          "(give a checkout's root, e.g. `git worktree add /tmp/base HEAD`)")
     cmd = [sys.executable, "-m", "ganav_ros.latency_bench", "--checkpoint", checkpoint, "--cameras", "jpeg",
            "--profiles", "with", "--rates", "10", "--bag", ""]
     cmd += ["--phase", "1.5", "--rounds", "1", "--warmup", "0.5"] if quick else ["--phase", "10", "--rounds", "3"]
     runs = []
     for i in range(1 if quick else 2):
-        for which, root in (("before", Path(baseline).resolve()), ("after", here)):
-            path = (parts_dir / f"stack_{which}_{i}.json").resolve()  # the run's cwd is its checkout
-            env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(root), os.environ.get("PYTHONPATH")]))}
-            stack = _one_stack_run([*cmd, "--json", str(path)], path, f"stack before/after ({which}, {root})",
-                                   cwd=root, env=env)
+        for which, nodes in (("before", ["--nodes-from", str(Path(baseline).resolve())]), ("after", [])):
+            path = parts_dir / f"stack_{which}_{i}.json"
+            stack = _one_stack_run([*cmd, *nodes, "--json", str(path)], path, f"stack before/after ({which})")
             figures = next(iter(stack["by_rate"].values()))
-            runs.append({"which": which, "checkout": str(root), "profiles_file": stack.get("profiles_file"),
+            runs.append({"which": which, "nodes_from": stack.get("nodes_from") or "",
+                         "segmentation_node": stack.get("segmentation_node") or {},
                          "camera_to_cmd_vel": figures["camera_to_cmd_vel"],
                          "budget": figures.get("budget"), "unanswered_pct": figures.get("unanswered_pct"),
                          "lost_pct": figures.get("lost_pct")})

@@ -249,7 +249,8 @@ def _before_after_stack_lines(part: dict | None) -> list[str]:
                      _f(run.get("unanswered_pct")), _f(run.get("lost_pct"))])
     return ([f"Before and after: JPEG at 10 Hz with the profile, {part['rounds']} rounds of {part['phase_s']:g} s, "
              f"through the baseline checkout's nodes (`{part['baseline']}`) and this one's, alternating run by "
-             "run (each run its own processes):", ""]
+             "run (each run its own processes, the nodes started from their checkout and timed by this one's "
+             "probe):", ""]
             + _table(["run", "code", "camera to /cmd_vel median ms", "p95 ms", "inference median ms",
                       "x inference", "unanswered %", "lost %"], rows) + [""])
 
