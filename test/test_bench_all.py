@@ -249,3 +249,14 @@ def test_cpu_after_a_frame_counts_threads_that_busy_wait():
 
     assert cpu_after_frame(sleeps_after, None) < 0.1 * IDLE_GAP_S * 1e3
     assert cpu_after_frame(spins_after, None) > 0.3 * IDLE_GAP_S * 1e3
+
+
+def test_an_arrival_is_the_readers_receipt_time_where_the_rmw_gives_one():
+    import time
+
+    from ganav_ros.latency_probe import arrival_ns
+
+    now = time.time_ns()
+    assert arrival_ns({"received_timestamp": now - 5_000_000}) == now - 5_000_000  # before the callback ran
+    for info in ({}, {"received_timestamp": 0}, {"received_timestamp": now - 10_000_000_000}, None):
+        assert abs(arrival_ns(info) - time.time_ns()) < 50_000_000  # no (or no believable) receipt time: now

@@ -197,7 +197,8 @@ def _stack_section(results: dict, key: str = "stack", title: str = "Stack latenc
               "frame before segmenting them: it keeps only the newest);",
               "- latency: the first /cmd_vel after the first costmap that followed the frame's group mask, minus "
               "the frame's stamp (the costmap publishes right after a mask and the planner commands on each "
-              "costmap, so no timer is waited for).", ""]
+              "costmap, so no timer is waited for). Arrivals are when the probe's DDS reader received each message "
+              "(the RMW's received_timestamp), not when the probe's own Python callbacks ran.", ""]
     figures = ("lost %", "unanswered %", "median ms", "p95 ms")
     header = ["camera", "rate", *(f"profile: {f}" for f in figures), *(f"no profile: {f}" for f in figures)]
     rows = [[camera, f"{float(rate):g} Hz", *_stack_cells(with_), *_stack_cells(without)]
