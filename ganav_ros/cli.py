@@ -190,7 +190,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="extra ROS parameter files for every node, applied in order after the shipped ones")
     p.add_argument("--composed", action="store_true",
                    help="segmentation, costmap and planner nodes in one process (ganav_stack): masks and "
-                        "costmaps pass inside it, not through DDS (lower latency)")
+                        "costmaps pass inside it (less memory, not lower latency)")
     p.add_argument("--dry-run", action="store_true",
                    help="print the DDS settings and each node's command; start nothing")
     p.set_defaults(func=_launch)

@@ -48,7 +48,7 @@ LAUNCH_ARGUMENTS = (
     ("params_file", "", "extra ROS parameter files for every node, comma-separated, applied in order "
                         "after the shipped ones"),
     ("composed", "false", "true: segmentation, costmap and planner nodes in one process (ganav_stack), "
-                          "masks and costmaps passed inside it"),
+                          "less memory than three"),
 )
 
 _NAME_TOKEN = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")

@@ -16,8 +16,8 @@ Arguments:
   params_file   extra parameter files for every node, COMMA-separated (a path may hold spaces but no
                 comma), applied in the order given after the shipped ones; a later file wins
   composed      true: segmentation, costmap and planner nodes in one process (executable ganav_stack,
-                the same node names, topics and parameters), so masks and costmaps pass inside it
-                instead of through DDS (docs/architecture.md); false (the default): one process each
+                the same node names, topics and parameters): less memory than three processes, the
+                same latency (docs/robot.md); false (the default): one process each
 A bad argument (unknown robot or scenario, missing file) stops the launch with one line naming it.
 DDS is the environment's, as for `ganav-ros launch`: nothing set is changed; where discovery stays
 on this computer (ROS_AUTOMATIC_DISCOVERY_RANGE unset or LOCALHOST) and no profile is set, the nodes

@@ -140,11 +140,10 @@ def stack_part(checkpoint: str, quick: bool, parts_dir: Path, device: str = "cpu
     return {**json.loads(path.read_text()), "printed": done.stdout}
 
 
-def _one_stack_run(cmd: list[str], path: Path, what: str, cwd: Path | None = None,
-                   env: dict[str, str] | None = None) -> dict:
+def _one_stack_run(cmd: list[str], path: Path, what: str) -> dict:
     """One `latency_bench` run writing `path`; its first stack's figures (GanavError naming `what`)."""
     try:
-        done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=cwd, env=env)
+        done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     except subprocess.TimeoutExpired as exc:
         raise GanavError(f"{what}: did not finish within 600 s") from exc
     if done.returncode != 0 or not path.is_file():
